@@ -1,0 +1,103 @@
+"""Exact moment matching of independent SE-ARD GPs at a Gaussian input (PILCO's gp0 / gp2).
+
+With nu_i = X_i - m, Lambda_a = diag(ell_a^2) and G_a = I + Lambda_a^-1/2 S Lambda_a^-1/2:
+
+    q_ai  = sf_a^2 |G_a|^-1/2 exp(-nu_i^T (S + Lambda_a)^-1 nu_i / 2)
+    M_a   = beta_a^T q_a                                        (mean, Eq. 7 averaged over x)
+    C_a   = (S + Lambda_a)^-1 nu^T (beta_a * q_a)               (C = S^-1 Cov[x, f_a])
+    S_ab  = beta_a^T Q_ab beta_b - M_a M_b  [+ sf_a^2 - tr(iK_a Q_aa) if a = b, latent GP]
+
+where, with p = ell_a^-2 + ell_b^-2, G = I + P^1/2 S P^1/2 (so |R| = |G| for PILCO's
+R = S (Lambda_a^-1 + Lambda_b^-1) + I) and T = R^-1 S = P^-1 - P^-1/2 G^-1 P^-1/2:
+
+    ln Q_ab,ij = ln k_a(x_i, m) + ln k_b(x_j, m) - ln|G| / 2 + z_ij^T T z_ij / 2,
+    z_ij = Lambda_a^-1 nu_i + Lambda_b^-1 nu_j,
+
+which splits into u_i + v_j + (zeta_a T)_i . zeta_b,j: the form qkernel.py reduces.
+Only SPD D x D matrices are factorised, so S may be singular (S = 0 gives the plain prediction).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+
+from ._linalg import spd_inv_logdet
+from .qkernel import qkernel_graph
+
+#: Jitter the original package adds to the policy's (deterministic GP) output variance.
+POLICY_JITTER = 1e-6
+
+
+def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, kernel=None):
+    """Symbolic moments (MX). m (D,), S (D,D), X (N,D), beta (N,E), hyp (D+2,E), iK (N, N*E).
+
+    iK = [iK_1, ..., iK_E] side by side gives the latent-GP covariance (gp0); iK = None gives the
+    covariance of the posterior mean function plus POLICY_JITTER (gp2, the RBF policy).
+    ``kernel(N, D, with_trace)`` returns the qkernel Function to use (default: the MX graph).
+    Returns M (E,), S_y (E,E), C (D,E).
+    """
+    kernel = kernel or qkernel_graph
+    N, D = X.shape
+    E = beta.shape[1]
+    onesN = ca.DM.ones(N, 1)
+    invD = spd_inv_logdet(D)
+    nu = X - onesN @ m.T  # (N, D)
+    iell2 = [ca.exp(-2 * hyp[:D, a]) for a in range(E)]
+    lsf2 = [2 * hyp[D, a] for a in range(E)]
+    zeta = [nu @ ca.diag(iell2[a]) for a in range(E)]  # Lambda_a^-1 nu_i, rows
+    lk = [lsf2[a] - ca.sum2(nu * zeta[a]) / 2 for a in range(E)]  # ln k_a(x_i, m)
+
+    M, C = [], []
+    for a in range(E):
+        ih = ca.sqrt(iell2[a])
+        Ginv, ldG = invD(ca.DM.eye(D) + ca.diag(ih) @ S @ ca.diag(ih))
+        iB = ca.diag(ih) @ Ginv @ ca.diag(ih)  # (S + Lambda_a)^-1
+        t = nu @ iB
+        q = ca.exp(lsf2[a] - ldG / 2 - ca.sum2(t * nu) / 2)
+        lb = q * beta[:, a]
+        M.append(ca.sum1(lb))
+        C.append(t.T @ lb)
+    M = ca.vertcat(*M)
+    C = ca.horzcat(*C)
+
+    Sy = [[None] * E for _ in range(E)]
+    for a in range(E):
+        for b in range(a, E):
+            p = iell2[a] + iell2[b]
+            ph = ca.sqrt(p)
+            Ginv, ldG = invD(ca.DM.eye(D) + ca.diag(ph) @ S @ ca.diag(ph))
+            T = ca.diag(1 / p) - ca.diag(1 / ph) @ Ginv @ ca.diag(1 / ph)
+            Aa, Ab = zeta[a] @ T, zeta[b] @ T
+            ua = lk[a] + ca.sum2(Aa * zeta[a]) / 2 - ldG / 2
+            vb = lk[b] + ca.sum2(Ab * zeta[b]) / 2
+            args = [Aa, zeta[b], ua, vb, beta[:, a], beta[:, b]]
+            if a == b and iK is not None:
+                s, tr = kernel(N, D, True)(*args, iK[:, a * N:(a + 1) * N])
+                Sy[a][a] = s - M[a] ** 2 + ca.exp(lsf2[a]) - tr
+            else:
+                s = kernel(N, D, False)(*args)
+                Sy[a][b] = s - M[a] * M[b]
+                if a == b:
+                    Sy[a][a] += POLICY_JITTER
+            Sy[b][a] = Sy[a][b]
+    Sy = ca.vertcat(*[ca.horzcat(*row) for row in Sy])
+    return M, Sy, C
+
+
+@lru_cache(maxsize=None)
+def gp_moments_function(N: int, D: int, E: int, latent: bool = True, kernel=None) -> ca.Function:
+    """Function ``gp_moments(m, S, X, beta, hyp[, iK]) -> (M, S_y, C)``; shapes as gp_moments_expr."""
+    m, S = ca.MX.sym("m", D), ca.MX.sym("S", D, D)
+    X, beta = ca.MX.sym("X", N, D), ca.MX.sym("beta", N, E)
+    hyp = ca.MX.sym("hyp", D + 2, E)
+    ins, names = [m, S, X, beta, hyp], ["m", "S", "X", "beta", "hyp"]
+    iK = None
+    if latent:
+        iK = ca.MX.sym("iK", N, N * E)
+        ins.append(iK)
+        names.append("iK")
+    M, Sy, C = gp_moments_expr(m, S, X, beta, hyp, iK, kernel=kernel)
+    name = "gp_moments" if latent else "gp_mean_moments"
+    return ca.Function(name, ins, [M, Sy, C], names, ["M", "S_y", "C"])
