@@ -1,11 +1,16 @@
-"""The four benchmark systems of ../shared/spec/scenarios.md (importable as aepilco_sym.problems)."""
+"""The four benchmark systems of scenarios.md (importable as aepilco_sym.problems)."""
 
 from __future__ import annotations
 
 from .base import Problem
+from .cart_double_pendulum import CART_DOUBLE_PENDULUM
 from .cartpole import CARTPOLE
+from .double_pendulum import DOUBLE_PENDULUM
+from .pendubot import PENDUBOT
 
-PROBLEMS: dict[str, Problem] = {p.name: p for p in (CARTPOLE,)}
+PROBLEMS: dict[str, Problem] = {
+    p.name: p for p in (CARTPOLE, PENDUBOT, DOUBLE_PENDULUM, CART_DOUBLE_PENDULUM)
+}
 
 
 def get_problem(name: str) -> Problem:
