@@ -74,10 +74,13 @@ def build_objective(problem, policy, N: int, H: int, *, kernel=None, horizon_mod
     step = step_function(problem, policy, N, kernel)
     stage = stage_function(problem)
     pol = policy.prepare(theta)
+    # iK only enters tr(iK Q): stopping its derivative spares the reverse pass H * E slice
+    # adjoints of an N x N*E matrix. J is still differentiable in theta, m0, S0, X, beta, hyp.
+    gp_used = [gp[0], gp[1], ca.no_grad(gp[2]), gp[3]]
     m, S = m0, S0
     Ec, Vc, LD, Ms, Ss = [], [], [], [], []
     for _ in range(H):
-        args = [m, S, *pol, *gp]
+        args = [m, S, *pol, *gp_used]
         m, S = step.call(args, horizon_mode == "inline", False)
         e, v, ld = stage(m, S, Cc, z)
         Ec.append(e)

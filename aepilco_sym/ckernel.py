@@ -1,0 +1,194 @@
+"""A compiled implementation of the Q kernel (qkernel.py) with its own exact adjoint.
+
+CasADi's interpreter runs the N x N products and exponentials of qkernel_graph with plain
+loops; this module writes a fused C loop for the same reductions and for their reverse mode
+(adj1_<name>, which CasADi's ``external`` picks up by name), compiles it with the system C
+compiler once per (N, D, variant, flags) and loads it as a casadi Function. The reverse pass
+recomputes exp(L) rather than storing H * E(E+1)/2 N x N matrices.
+
+Forward:  s = wa^T Q wb,  t = sum(W * Q),  Q = exp(u 1^T + 1 v^T + A B^T)
+Reverse:  G = (s_bar wa wb^T + t_bar W) * Q;  u_bar = G 1, v_bar = G^T 1, A_bar = G B,
+          B_bar = G^T A, wa_bar = s_bar Q wb, wb_bar = s_bar Q^T wa, W_bar = t_bar Q.
+The tests compare values and adjoints with the pure graph at 1e-10 relative.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+import casadi as ca
+
+#: Compiler flags. -ffast-math lets gcc vectorise exp through glibc's libmvec (see bench/).
+DEFAULT_FLAGS = ("-O3", "-ffast-math", "-march=native", "-fPIC", "-shared")
+
+_TEMPLATE = r"""
+#include <math.h>
+#define casadi_real double
+#define casadi_int long long int
+#define N_ {N}
+#define D_ {D}
+#define TR_ {TR}
+#define EXPORT __attribute__((visibility("default")))
+
+static const casadi_int sp_vecN[3] = {{N_, 1, 1}};
+static const casadi_int sp_matND[3] = {{N_, D_, 1}};
+static const casadi_int sp_matNN[3] = {{N_, N_, 1}};
+static const casadi_int sp_scalar[3] = {{1, 1, 1}};
+static const casadi_int sp_empty[4] = {{1, 1, 0, 0}};
+
+/* inputs: A B u v wa wb [W]; outputs: s [t] */
+#define NIN (6 + TR_)
+#define NOUT (1 + TR_)
+static const casadi_int* sp_in(casadi_int i) {{
+  switch (i) {{ case 0: case 1: return sp_matND; case 6: return sp_matNN; default: return sp_vecN; }}
+}}
+
+static void fwd(const double* A, const double* B, const double* u, const double* v,
+                const double* wa, const double* wb, const double* W, double* s, double* t) {{
+  double ss = 0, tt = 0;
+  for (casadi_int j = 0; j < N_; ++j) {{
+    double bj[D_];
+    for (int d = 0; d < D_; ++d) bj[d] = B[j + d * N_];
+    const double vj = v[j];
+    double cs = 0, ct = 0;
+    for (casadi_int i = 0; i < N_; ++i) {{
+      double L = u[i] + vj;
+      for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
+      const double e = exp(L);
+      cs += wa[i] * e;
+#if TR_
+      ct += W[i + j * N_] * e;
+#endif
+    }}
+    ss += cs * wb[j];
+    tt += ct;
+  }}
+  *s = ss;
+  if (t) *t = tt;
+}}
+
+static void adj(const double* A, const double* B, const double* u, const double* v,
+                const double* wa, const double* wb, const double* W, double sb, double tb,
+                double* Ab, double* Bb, double* ub, double* vb, double* wab, double* wbb,
+                double* Wb) {{
+  for (casadi_int k = 0; k < N_ * D_; ++k) {{ Ab[k] = 0; Bb[k] = 0; }}
+  for (casadi_int k = 0; k < N_; ++k) {{ ub[k] = 0; wab[k] = 0; }}
+  for (casadi_int j = 0; j < N_; ++j) {{
+    double bj[D_], bbj[D_];
+    for (int d = 0; d < D_; ++d) {{ bj[d] = B[j + d * N_]; bbj[d] = 0; }}
+    const double vj = v[j], swbj = sb * wb[j];
+    double gv = 0, gwb = 0;
+    for (casadi_int i = 0; i < N_; ++i) {{
+      double L = u[i] + vj;
+      for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
+      const double e = exp(L);
+      double g = swbj * wa[i] * e;
+#if TR_
+      g += tb * W[i + j * N_] * e;
+      Wb[i + j * N_] = tb * e;
+#endif
+      ub[i] += g;
+      gv += g;
+      wab[i] += swbj * e;
+      gwb += wa[i] * e;
+      for (int d = 0; d < D_; ++d) {{
+        Ab[i + d * N_] += g * bj[d];
+        bbj[d] += g * A[i + d * N_];
+      }}
+    }}
+    vb[j] = gv;
+    wbb[j] = sb * gwb;
+    for (int d = 0; d < D_; ++d) Bb[j + d * N_] = bbj[d];
+  }}
+}}
+
+EXPORT int {NAME}(const double** arg, double** res, casadi_int* iw, double* w, int mem) {{
+  double t = 0;
+  fwd(arg[0], arg[1], arg[2], arg[3], arg[4], arg[5], TR_ ? arg[6] : 0, res[0] ? res[0] : &t,
+      TR_ ? res[1] : 0);
+  return 0;
+}}
+EXPORT casadi_int {NAME}_n_in(void) {{ return NIN; }}
+EXPORT casadi_int {NAME}_n_out(void) {{ return NOUT; }}
+EXPORT const casadi_int* {NAME}_sparsity_in(casadi_int i) {{ return sp_in(i); }}
+EXPORT const casadi_int* {NAME}_sparsity_out(casadi_int i) {{ return sp_scalar; }}
+EXPORT const char* {NAME}_name_in(casadi_int i) {{
+  static const char* n[] = {{"A", "B", "u", "v", "wa", "wb", "W"}}; return n[i];
+}}
+EXPORT const char* {NAME}_name_out(casadi_int i) {{
+  static const char* n[] = {{"s", "t"}}; return n[i];
+}}
+
+/* reverse: inputs A B u v wa wb [W] out_s [out_t] adj_s [adj_t]; outputs adj_A .. [adj_W] */
+EXPORT int adj1_{NAME}(const double** arg, double** res, casadi_int* iw, double* w, int mem) {{
+  const int o = NIN + NOUT;  /* first adjoint seed */
+  const double sb = arg[o] ? *arg[o] : 0, tb = (TR_ && arg[o + 1]) ? *arg[o + 1] : 0;
+  static double scratchND[2][N_ * D_], scratchN[4][N_], scratchNN[TR_ ? N_ * N_ : 1];
+  adj(arg[0], arg[1], arg[2], arg[3], arg[4], arg[5], TR_ ? arg[6] : 0, sb, tb,
+      res[0] ? res[0] : scratchND[0], res[1] ? res[1] : scratchND[1],
+      res[2] ? res[2] : scratchN[0], res[3] ? res[3] : scratchN[1],
+      res[4] ? res[4] : scratchN[2], res[5] ? res[5] : scratchN[3],
+      TR_ ? (res[6] ? res[6] : scratchNN) : 0);
+  return 0;
+}}
+EXPORT casadi_int adj1_{NAME}_n_in(void) {{ return NIN + 2 * NOUT; }}
+EXPORT casadi_int adj1_{NAME}_n_out(void) {{ return NIN; }}
+EXPORT const casadi_int* adj1_{NAME}_sparsity_in(casadi_int i) {{
+  if (i < NIN) return sp_in(i);
+  if (i < NIN + NOUT) return sp_empty;
+  return sp_scalar;
+}}
+EXPORT const casadi_int* adj1_{NAME}_sparsity_out(casadi_int i) {{ return sp_in(i); }}
+"""
+
+
+def cache_dir() -> Path:
+    """Where compiled kernels live: $AEPILCO_CACHE or ~/.cache/aepilco_sym."""
+    root = os.environ.get("AEPILCO_CACHE") or Path.home() / ".cache" / "aepilco_sym"
+    path = Path(root) / "kernels"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def compiler() -> str | None:
+    """The C compiler to use ($CC, else cc/gcc/clang on PATH), or None."""
+    for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cand and shutil.which(cand):
+            return cand
+    return None
+
+
+def kernel_source(N: int, D: int, with_trace: bool, name: str) -> str:
+    """C source of the kernel and its adjoint for fixed sizes."""
+    return _TEMPLATE.format(N=N, D=D, TR=int(with_trace), NAME=name)
+
+
+@lru_cache(maxsize=None)
+def qkernel_compiled(N: int, D: int, with_trace: bool,
+                     flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
+    """casadi Function with the signature of qkernel_graph(N, D, with_trace), compiled C."""
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler found (set CC); use kernel='graph' instead")
+    tag = "tr" if with_trace else "s"
+    base = f"qkernel_{tag}_N{N}_D{D}"
+    src = kernel_source(N, D, with_trace, base)
+    digest = hashlib.sha1((src + " ".join(flags) + cc).encode()).hexdigest()[:12]
+    so = cache_dir() / f"{base}_{digest}.so"
+    if not so.exists():
+        with tempfile.TemporaryDirectory() as tmp:
+            c_file = Path(tmp) / f"{base}.c"
+            c_file.write_text(src)
+            out = Path(tmp) / so.name
+            proc = subprocess.run([cc, *flags, str(c_file), "-o", str(out), "-lm"],
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f"compiling {c_file.name} failed:\n{proc.stderr}")
+            os.replace(out, so)  # atomic: concurrent processes never load a partial file
+    return ca.external(base, str(so))
