@@ -92,7 +92,7 @@ class Objective:
         """J and per-step E[c_t], Var[c_t], ln|Sigma_t| (H,), M_t (H, D0), Sigma_t (H, D0, D0)."""
         J, Ec, Vc, LD, M, Sig = self.functions.breakdown(self._theta(theta), *self._data)
         D0, H = self.problem.n_state, self.H
-        Sig = np.array(Sig).reshape(D0, H, D0, order="F").transpose(1, 0, 2)
+        Sig = np.array(Sig).reshape(D0, H, D0).transpose(1, 0, 2)  # blocks side by side
         return {"J": float(J), "Ec": np.array(Ec).ravel(), "Vc": np.array(Vc).ravel(),
                 "logdet": np.array(LD).ravel(), "M": np.array(M).T, "Sigma": Sig}
 

@@ -1,0 +1,100 @@
+"""Policy optimisation on the objective graph: scipy L-BFGS-B or IPOPT (limited-memory).
+
+Both return the best parameters seen (copied at evaluation time, so later iterates cannot
+overwrite them), the history of J, and the solver's own status; a failure is reported in
+``status``/``success``, never swallowed.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import minimize
+
+log = logging.getLogger(__name__)
+
+METHODS = ("bfgs", "ipopt")
+
+
+@dataclass
+class OptimResult:
+    """Outcome of one policy optimisation."""
+
+    theta: np.ndarray  # best parameters seen (n_params,)
+    J: float  # objective at theta
+    history: list[float] = field(default_factory=list)  # J at every evaluation
+    status: str = ""  # solver's status text
+    success: bool = False
+    n_iter: int = 0
+    n_eval: int = 0
+    J0: float = float("nan")
+
+
+class _Tracker:
+    """Wraps value_and_grad: records every J and keeps a copy of the best theta."""
+
+    def __init__(self, fg: Callable, callback: Callable | None):
+        self.fg, self.callback = fg, callback
+        self.history: list[float] = []
+        self.best_J, self.best_theta = np.inf, None
+
+    def __call__(self, theta):
+        J, g = self.fg(theta)
+        if not np.isfinite(J) or not np.all(np.isfinite(g)):
+            log.warning("non-finite objective or gradient at evaluation %d", len(self.history))
+            J = np.inf if not np.isfinite(J) else J
+            g = np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0)
+        self.history.append(float(J))
+        if J < self.best_J:
+            self.best_J, self.best_theta = float(J), np.array(theta, dtype=float, copy=True)
+        if self.callback is not None:
+            self.callback(len(self.history), float(J), self.best_J)
+        return J, g
+
+
+def optimize_policy(objective, theta0, *, method: str = "bfgs", max_iter: int = 150,
+                    callback: Callable | None = None, ipopt_options: dict | None = None
+                    ) -> OptimResult:
+    """Minimise ``objective`` (an api.Objective) from theta0.
+
+    method 'bfgs': scipy L-BFGS-B, ``max_iter`` iterations (each one line search, like the
+    reference's budget of 150 line searches). method 'ipopt': IPOPT with a limited-memory
+    Hessian on the same graph, ``max_iter`` iterations. ``callback(n_eval, J, best_J)``.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+    theta0 = np.asarray(theta0, float).copy()
+    tr = _Tracker(objective.value_and_grad, callback)
+    J0, _ = tr(theta0)
+    if method == "bfgs":
+        res = minimize(tr, theta0, jac=True, method="L-BFGS-B",
+                       options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
+        status, success, nit = str(res.message), bool(res.success), int(res.nit)
+    else:
+        status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
+    return OptimResult(theta=tr.best_theta, J=tr.best_J, history=tr.history, status=status,
+                       success=success, n_iter=nit, n_eval=len(tr.history), J0=J0)
+
+
+def _ipopt(objective, theta0, tr: _Tracker, max_iter: int, extra: dict | None):
+    """IPOPT through casadi.nlpsol on the symbolic J(theta; data)."""
+    fns = objective.functions
+    theta = ca.MX.sym("theta", objective.n_params)
+    J = fns.value_grad(theta, *objective.data_args())[0]
+    opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
+            "ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-6,
+            "ipopt.acceptable_tol": 1e-4}
+    opts.update(extra or {})
+    solver = ca.nlpsol("policy_ipopt", "ipopt", {"x": theta, "f": J}, opts)
+    sol = solver(x0=theta0)
+    stats = solver.stats()
+    theta_end = np.array(sol["x"]).ravel()
+    tr(theta_end)  # record the end point through the same path (J and best copy)
+    return str(stats.get("return_status")), bool(stats.get("success")), int(
+        stats.get("iter_count", 0))
