@@ -143,5 +143,5 @@ def test_saturating_cost_mc_two_widths():
     _mc_check(x, c[:, None], Ec, Vc, C, S)
     E0, V0, _ = _np(*saturating_cost_function(D, 2, widths)(m, np.zeros((D, D)), Cc, z))
     d2m = np.sum(((m - z) @ Cc.T) ** 2)
-    assert np.isclose(float(E0), np.mean([1 - np.exp(-d2m / (2 * w * w)) for w in widths]))
-    assert abs(float(V0)) < 1e-12
+    assert np.isclose(E0.item(), np.mean([1 - np.exp(-d2m / (2 * w * w)) for w in widths]))
+    assert abs(V0.item()) < 1e-12
