@@ -7,7 +7,7 @@ so an unrolled SX Cholesky is exact, differentiable, code-generatable and costs 
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -44,9 +44,9 @@ def _tril_inverse(L: ca.SX) -> ca.SX:
     return ca.vertcat(*[ca.horzcat(*row) for row in Li])
 
 
-@lru_cache(maxsize=None)
+@cache
 def spd_inv_logdet(n: int, floor: float | None = None) -> ca.Function:
-    """Function ``spd_inv_logdet_n(A) -> (Ainv, logdet)`` for a symmetric positive definite A (n, n).
+    """Function ``spd_inv_logdet_n(A) -> (Ainv, logdet)`` for SPD A (n, n).
 
     With ``floor`` the Cholesky pivots are clipped from below (``PIVOT_FLOOR`` for covariances).
     """
@@ -60,7 +60,7 @@ def spd_inv_logdet(n: int, floor: float | None = None) -> ca.Function:
     )
 
 
-@lru_cache(maxsize=None)
+@cache
 def spd_logdet(n: int, floor: float | None = PIVOT_FLOOR) -> ca.Function:
     """Function ``spd_logdet_n(A) -> logdet``: ln|A| from a Cholesky factor (pivots floored)."""
     A = ca.SX.sym("A", n, n)

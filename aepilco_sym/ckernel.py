@@ -19,7 +19,7 @@ import os
 import shutil
 import subprocess
 import tempfile
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import casadi as ca
@@ -169,7 +169,7 @@ def kernel_source(N: int, D: int, with_trace: bool, name: str) -> str:
     return _TEMPLATE.format(N=N, D=D, TR=int(with_trace), NAME=name)
 
 
-@lru_cache(maxsize=None)
+@cache
 def qkernel_compiled(N: int, D: int, with_trace: bool,
                      flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
     """casadi Function with the signature of qkernel_graph(N, D, with_trace), compiled C."""

@@ -13,7 +13,7 @@ are one exponential with 1/w^2 = 1/w_k^2 + 1/w_l^2.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -46,7 +46,7 @@ def saturating_cost_moments(m, S, Cc, z, widths: Sequence[float]):
     return Ec, Vc, C
 
 
-@lru_cache(maxsize=None)
+@cache
 def saturating_cost_function(D: int, K: int, widths: tuple[float, ...]) -> ca.Function:
     """Function ``saturating_cost(m (D,), S (D,D), Cc (K,D), z (D,)) -> (Ec, Vc, C (D,))``, SX."""
     m, S = ca.SX.sym("m", D), ca.SX.sym("S", D, D)

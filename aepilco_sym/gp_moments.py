@@ -19,7 +19,7 @@ Only SPD D x D matrices are factorised, so S may be singular (S = 0 gives the pl
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -86,9 +86,9 @@ def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, kernel=None):
     return M, Sy, C
 
 
-@lru_cache(maxsize=None)
+@cache
 def gp_moments_function(N: int, D: int, E: int, latent: bool = True, kernel=None) -> ca.Function:
-    """Function ``gp_moments(m, S, X, beta, hyp[, iK]) -> (M, S_y, C)``; shapes as gp_moments_expr."""
+    """Function ``gp_moments(m, S, X, beta, hyp[, iK]) -> (M, S_y, C)``; see gp_moments_expr."""
     m, S = ca.MX.sym("m", D), ca.MX.sym("S", D, D)
     X, beta = ca.MX.sym("X", N, D), ca.MX.sym("beta", N, E)
     hyp = ca.MX.sym("hyp", D + 2, E)

@@ -440,8 +440,7 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
     # diag(Kff - Q) >= 0 in exact arithmetic (jittered Kuu); clip round-off
     lam = np.maximum(sf2 - (V * V).sum(0), 0.0) + sn2
     ilam = 1.0 / lam
-    Vs = V * np.sqrt(ilam)
-    Sp = Vs @ Vs.T
+    Sp = (V * ilam) @ V.T
     Sp[np.diag_indices(M)] += 1.0
     Lb = _chol(Sp)
     B = solve_triangular(Lb, V * ilam, lower=True, check_finite=False)
@@ -451,10 +450,15 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
                  + float(y @ alpha) + N * _LOG2PI)
     # W = C^-1 - alpha alpha^T; w = diag(W)
     w = ilam - (B * B).sum(0) - alpha**2
-    R = solve_triangular(Luu, V, lower=True, trans="T", check_finite=False)  # Kuu^-1 Kuf
-    # d nlml = 0.5 tr(Wt dQ) + 0.5 w.dKff_diag + 0.5 sum(w) dsn2, Wt = W - diag(w)
-    G_uf = R * ilam - (R @ B.T) @ B - np.outer(R @ alpha, alpha) - R * w   # R Wt
-    G_uu = -0.5 * (G_uf @ R.T)                                             # -0.5 R Wt R^T
+    # d nlml = 0.5 tr(Wt dQ) + 0.5 w.dKff_diag + 0.5 sum(w) dsn2 with Wt = W - diag(w), so
+    # d nlml / d Kuf = R Wt and d nlml / d Kuu = -0.5 R Wt R^T, R = Kuu^-1 Kuf = Luu^-T V.
+    # R Wt = Luu^-T H with H = V C^-1 - (V alpha) alpha^T - V diag(w), and
+    # V C^-1 = V Lambda^-1 - V B^T B = Sigma'^-1 V Lambda^-1 = Lb^-T B.
+    H = (solve_triangular(Lb, B, lower=True, trans="T", check_finite=False)
+         - np.outer(V @ alpha, alpha) - V * w)
+    G_uf = solve_triangular(Luu, H, lower=True, trans="T", check_finite=False)
+    T = solve_triangular(Luu, H @ V.T, lower=True, trans="T", check_finite=False)
+    G_uu = -0.5 * solve_triangular(Luu, T.T, lower=True, trans="T", check_finite=False)
     G_uu = 0.5 * (G_uu + G_uu.T)
     A_uf = G_uf * Kuf
     A_uu = G_uu * Kuu_k

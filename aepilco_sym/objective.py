@@ -13,7 +13,7 @@ The initial state is not counted (as in the original package).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -26,7 +26,7 @@ HORIZON_MODES = ("inline", "call")
 INPUT_NAMES = ("theta", "m0", "S0", "X", "beta", "iK", "hyp", "Cc", "z", "alpha")
 
 
-@lru_cache(maxsize=None)
+@cache
 def stage_function(problem) -> ca.Function:
     """SX Function ``stage(m, S, Cc, z) -> (Ec, Vc, logdet)`` for one predicted state x_t."""
     D0 = problem.n_state

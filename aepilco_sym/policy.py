@@ -94,6 +94,20 @@ class RBFPolicy:
         Mv, Sv, Cv = gp_moments_expr(m, S, centres, beta, hyp, None, kernel=kernel)
         return _squashed(Mv, Sv, Cv, self.u_max)
 
+    def evaluate(self, theta: np.ndarray, Xp: np.ndarray) -> np.ndarray:
+        """Deterministic squashed actions (k, U) at policy inputs Xp (k, P), in numpy."""
+        centres, targets, log_ls = self.split(np.asarray(theta, float))
+        Xp = np.atleast_2d(Xp)
+        out = np.empty((len(Xp), self.U))
+        for a in range(self.U):
+            ell = np.exp(log_ls[:, a])
+            Zc, Zx = centres / ell, Xp / ell
+            K = np.exp(-0.5 * ((Zc[:, None] - Zc[None]) ** 2).sum(-1))
+            beta = np.linalg.solve(K + POLICY_NOISE_STD**2 * np.eye(self.nc), targets[:, a])
+            v = np.exp(-0.5 * ((Zx[:, None] - Zc[None]) ** 2).sum(-1)) @ beta
+            out[:, a] = self.u_max[a] * (9 * np.sin(v) + np.sin(3 * v)) / 8
+        return out
+
     def initial_params(self, rng: np.random.Generator, centre_samples: np.ndarray,
                        log_ls: np.ndarray | None = None) -> np.ndarray:
         """Centres = given samples (nc, P); targets 0.1 N(0,1); log length-scales (P,U)."""

@@ -13,14 +13,14 @@ swapped in behind the same signature; the tests compare every variant against th
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
 
-@lru_cache(maxsize=None)
+@cache
 def qkernel_graph(N: int, D: int, with_trace: bool) -> ca.Function:
-    """Function ``qkernel(A (N,D), B (N,D), u (N,), v (N,), wa (N,), wb (N,)[, W (N,N)]) -> s[, t]``.
+    """Function ``qkernel(A (N,D), B (N,D), u (N,), v (N,), wa (N,), wb (N,)[, W]) -> s[, t]``.
 
     MX; ones-vector products broadcast u and v (repmat would make the adjoint a chain of N sums).
     """

@@ -8,7 +8,7 @@ E cos(w_k + w_l)) / 2, and Cov[v, sin w_k] = Cov[v, w_k] E[cos w_k] (Stein's lem
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -42,7 +42,7 @@ def squash_moments(m, S, u_max: Sequence[float]):
     return M, (Sy + Sy.T) / 2, C
 
 
-@lru_cache(maxsize=None)
+@cache
 def squash_function(u_max: tuple[float, ...]):
     """Function ``squash(m (U,), S (U,U)) -> (M (U,), S_y (U,U), C (U,U))``, SX."""
     U = len(u_max)

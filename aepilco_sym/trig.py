@@ -8,7 +8,7 @@ E[cos(a_k +- a_l)] = exp(-(v_k + v_l +- 2 v_kl)/2) cos(m_k +- m_l) (and likewise
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -59,7 +59,7 @@ def trig_moments(m, S, idx: Sequence[int], scale: Sequence[float] | None = None)
     return M, Sy, C
 
 
-@lru_cache(maxsize=None)
+@cache
 def trig_function(D: int, idx: tuple[int, ...], scale: tuple[float, ...] | None = None):
     """Function ``trig(m (D,), S (D,D)) -> (M (2I,), S_y (2I,2I), C (D,2I))``, SX."""
     m, S = ca.SX.sym("m", D), ca.SX.sym("S", D, D)
