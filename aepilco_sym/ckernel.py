@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -164,6 +165,16 @@ def compiler() -> str | None:
     return None
 
 
+def _cpu_tag() -> str:
+    """CPU identity for the cache key: -march=native code must not move to another CPU."""
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+        lines = [ln for ln in info.splitlines() if ln.startswith(("model name", "flags"))][:2]
+        return platform.machine() + "|".join(lines)
+    except OSError:
+        return platform.machine() + platform.processor()
+
+
 def kernel_source(N: int, D: int, with_trace: bool, name: str) -> str:
     """C source of the kernel and its adjoint for fixed sizes."""
     return _TEMPLATE.format(N=N, D=D, TR=int(with_trace), NAME=name)
@@ -179,7 +190,7 @@ def qkernel_compiled(N: int, D: int, with_trace: bool,
     tag = "tr" if with_trace else "s"
     base = f"qkernel_{tag}_N{N}_D{D}"
     src = kernel_source(N, D, with_trace, base)
-    digest = hashlib.sha1((src + " ".join(flags) + cc).encode()).hexdigest()[:12]
+    digest = hashlib.sha1((src + " ".join(flags) + cc + _cpu_tag()).encode()).hexdigest()[:12]
     so = cache_dir() / f"{base}_{digest}.so"
     if not so.exists():
         with tempfile.TemporaryDirectory() as tmp:

@@ -314,21 +314,27 @@ def _default_hyp(X: np.ndarray, Y: np.ndarray, s: GPTrainSettings) -> np.ndarray
 
 
 class _BestTracker:
-    """Wraps an objective; remembers the best finite point evaluated. Cholesky failures at trial
-    points are reported to the optimiser as +inf (it backtracks)."""
+    """Wraps an objective; remembers the best finite point evaluated. A trial point where the
+    Cholesky fails or the objective is not finite is reported to the optimiser as a large
+    finite value with zero gradient, so that the L-BFGS-B line search backtracks (with +inf it
+    stops at once); such points are never returned."""
 
     def __init__(self, f):
         self.f = f
         self.best_val = math.inf
         self.best_x = None
 
+    def _fail(self, x):
+        ref = 0.0 if self.best_x is None else abs(self.best_val)
+        return 1e10 + 1e4 * ref, np.zeros_like(x)
+
     def __call__(self, x):
         try:
             val, g = self.f(x)
         except _CholeskyError:
-            return math.inf, np.zeros_like(x)
+            return self._fail(x)
         if not (math.isfinite(val) and np.all(np.isfinite(g))):
-            return math.inf, np.zeros_like(x)
+            return self._fail(x)
         if val < self.best_val:
             self.best_val = float(val)
             self.best_x = np.array(x, dtype=float, copy=True)

@@ -145,3 +145,23 @@ def test_saturating_cost_mc_two_widths():
     d2m = np.sum(((m - z) @ Cc.T) ** 2)
     assert np.isclose(E0.item(), np.mean([1 - np.exp(-d2m / (2 * w * w)) for w in widths]))
     assert abs(V0.item()) < 1e-12
+
+
+def test_linear_policy_moments_mc():
+    """Linear policy u = squash(W x + b): exact moments against Monte Carlo."""
+    import casadi as ca
+
+    from aepilco_sym.policy import LinearPolicy
+
+    rng = np.random.default_rng(6)
+    pol = LinearPolicy(P=3, U=2, u_max=(2.0, 4.0))
+    theta = rng.standard_normal(pol.n_params)
+    m, S = rng.standard_normal(3) * 0.3, random_cov(rng, 3, 0.4)
+    ms, Ss, th = ca.MX.sym("m", 3), ca.MX.sym("S", 3, 3), ca.MX.sym("th", pol.n_params)
+    f = ca.Function("f", [ms, Ss, th], list(pol.moments(ms, Ss, pol.prepare(th))))
+    M, Sy, C = _np(*f(m, S, theta))
+    W, b = pol.split(theta)
+    x = rng.multivariate_normal(m, S, NMC)
+    v = x @ W.T + b
+    u = np.asarray(pol.u_max) * (9 * np.sin(v) + np.sin(3 * v)) / 8
+    _mc_check(x, u, M, Sy, C, S)
