@@ -226,8 +226,8 @@ def _hyp_bounds(log_std_x: np.ndarray, y: np.ndarray, s: GPTrainSettings):
 
 
 def _clip_to(x: np.ndarray, bounds) -> np.ndarray:
-    lo = np.array([b[0] for b in bounds], dtype=float)
-    hi = np.array([b[1] for b in bounds], dtype=float)
+    lo = np.array([-np.inf if b[0] is None else b[0] for b in bounds], dtype=float)
+    hi = np.array([np.inf if b[1] is None else b[1] for b in bounds], dtype=float)
     return np.clip(x, lo, hi)
 
 

@@ -332,6 +332,32 @@ def test_cholesky_failure_names_output():
         precompute_full(X, Y, hyp0)
 
 
+def test_cholesky_failures_at_trial_points_are_survived(monkeypatch):
+    # duplicated inputs, noise-free targets, tiny floor: the optimiser drives sn down until
+    # K_y is numerically singular at some trial points; the result must stay valid
+    X = np.repeat(np.linspace(-2, 2, 15)[:, None], 3, axis=0)
+    Y = np.sin(X)
+    s = GPTrainSettings(noise_floor=1e-12, snr_max=1e20)
+    core = gt._nlml_full_core
+    fails = []
+
+    def counting_core(*args):
+        try:
+            return core(*args)
+        except gt._CholeskyError:
+            fails.append(args[0].copy())
+            raise
+
+    monkeypatch.setattr(gt, "_nlml_full_core", counting_core)
+    hyp = train_full(X, Y, settings=s)
+    assert len(fails) > 0  # the failure path was exercised
+    assert np.all(np.isfinite(hyp))
+    beta, iK = precompute_full(X, Y, hyp)  # the returned point factorises
+    assert np.all(np.isfinite(beta)) and np.all(np.isfinite(iK))
+    h0 = np.array([[0.0], [0.0], [math.log(0.1)]])
+    assert penalised_value(hyp, X, Y, s) < penalised_value(h0, X, Y, s)
+
+
 def test_train_fitc_recovers_sin_and_improves_objective():
     rng = np.random.default_rng(14)
     X, Y, _ = sin_data(rng, 300, 1, noise=0.1)
