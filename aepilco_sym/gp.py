@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from . import gp_train
@@ -92,4 +91,3 @@ def gp_from_hyp(X, Y, hyp) -> GaussianProcess:
     return GaussianProcess(X, beta, iK, hyp, sparse=False)
 
 
-_ = ca  # casadi is used through gp_moments_function
