@@ -160,6 +160,19 @@ def _check_hyp(hyp, D: int, E: int, name: str = "hyp") -> np.ndarray:
     return hyp
 
 
+def _check_y_hyp_a(y, hyp_a, N: int, D: int) -> tuple[np.ndarray, np.ndarray]:
+    """One output's targets y (N,) and hyperparameters hyp_a (D+2,), finite."""
+    y = np.asarray(y, dtype=float)
+    if y.shape != (N,):
+        raise ValueError(f"y must have shape (N,) = {(N,)}, got {y.shape}")
+    _check_finite(y, "y")
+    hyp_a = np.asarray(hyp_a, dtype=float)
+    if hyp_a.shape != (D + 2,):
+        raise ValueError(f"hyp_a must have shape (D+2,) = {(D + 2,)}, got {hyp_a.shape}")
+    _check_finite(hyp_a, "hyp_a")
+    return y, hyp_a
+
+
 def _check_settings(settings) -> GPTrainSettings:
     if settings is None:
         return GPTrainSettings()
@@ -284,14 +297,7 @@ def neg_log_marglik(hyp_a, X, y, settings: GPTrainSettings | None = None):
     s = _check_settings(settings)
     X = _as_matrix(X, "X")
     N, D = X.shape
-    y = np.asarray(y, dtype=float)
-    if y.shape != (N,):
-        raise ValueError(f"y must have shape (N,) = {(N,)}, got {y.shape}")
-    _check_finite(y, "y")
-    hyp_a = np.asarray(hyp_a, dtype=float)
-    if hyp_a.shape != (D + 2,):
-        raise ValueError(f"hyp_a must have shape (D+2,) = {(D + 2,)}, got {hyp_a.shape}")
-    _check_finite(hyp_a, "hyp_a")
+    y, hyp_a = _check_y_hyp_a(y, hyp_a, N, D)
     try:
         val, g = _nlml_full_core(hyp_a, X, y)
     except _CholeskyError as exc:
@@ -493,14 +499,7 @@ def fitc_neg_log_marglik(hyp_a, Xu, X, y, settings: GPTrainSettings | None = Non
     X = _as_matrix(X, "X")
     N, D = X.shape
     Xu = _as_matrix(Xu, "Xu", ncols=D)
-    y = np.asarray(y, dtype=float)
-    if y.shape != (N,):
-        raise ValueError(f"y must have shape (N,) = {(N,)}, got {y.shape}")
-    _check_finite(y, "y")
-    hyp_a = np.asarray(hyp_a, dtype=float)
-    if hyp_a.shape != (D + 2,):
-        raise ValueError(f"hyp_a must have shape (D+2,) = {(D + 2,)}, got {hyp_a.shape}")
-    _check_finite(hyp_a, "hyp_a")
+    y, hyp_a = _check_y_hyp_a(y, hyp_a, N, D)
     try:
         val, g, gXu = _fitc_core(hyp_a, Xu, X, y, s.fitc_jitter)
     except _CholeskyError as exc:

@@ -43,16 +43,12 @@ def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
     from aepilco_sym import gp_train, numpy_ref
     from aepilco_sym.gp import GaussianProcess
     from aepilco_sym.problems import get_problem
+    from aepilco_sym.synthetic import cartpole_gp_data
 
     threadpool_limits(1)
     rng = np.random.default_rng(0)
     p = get_problem("cartpole")
-    th = rng.uniform(-4, 4, N)
-    X = np.column_stack([rng.standard_normal((N, 3)), np.sin(th), np.cos(th),
-                         rng.uniform(-10, 10, N)])
-    Y = 0.1 * rng.standard_normal((N, 4))
-    hyp = np.vstack([np.log([1.0, 2.0, 2.0, 0.8, 0.8, 5.0])[:, None] * np.ones((1, 4)),
-                     np.full((1, 4), -1.0), np.full((1, 4), -3.0)])
+    X, Y, hyp = cartpole_gp_data(rng, N, angle_range=4.0)
     if sparse_M:
         Xu = X[rng.choice(N, sparse_M, replace=False)]  # timing only: no FITC training
         beta, iK = gp_train.precompute_fitc(X, Y, Xu, hyp)

@@ -11,6 +11,7 @@ import aepilco_sym as ae
 from aepilco_sym.cost import saturating_cost_function
 from aepilco_sym.gp_moments import gp_moments_function
 from aepilco_sym.squash import squash_function
+from aepilco_sym.synthetic import cartpole_gp_data
 from aepilco_sym.trig import trig_function
 
 RTOL = 1e-6
@@ -55,16 +56,8 @@ def test_block_gradients_fd(name):
 
 @pytest.fixture(scope="module")
 def small_objective():
-    rng = np.random.default_rng(7)
-    from aepilco_sym.problems import get_problem
-
-    p = get_problem("cartpole")
-    X = np.column_stack([rng.standard_normal((30, 3)), np.sin(th := rng.uniform(-3, 3, 30)),
-                         np.cos(th), rng.uniform(-10, 10, 30)])
-    Y = 0.1 * rng.standard_normal((30, 4))
-    hyp = np.vstack([np.log([1.0, 2.0, 2.0, 0.8, 0.8, 5.0])[:, None] * np.ones((1, 4)),
-                     np.full((1, 4), -1.0), np.full((1, 4), -3.0)])
-    return ae.make_objective(p, X, Y, log_hyp=hyp, n_centres=6, H=8, alpha=0.05)
+    X, Y, hyp = cartpole_gp_data(np.random.default_rng(7), 30)
+    return ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=6, H=8, alpha=0.05)
 
 
 def test_objective_gradient_theta_fd(small_objective):

@@ -10,17 +10,11 @@ from aepilco_sym import numpy_ref
 from aepilco_sym.ckernel import compiler
 from aepilco_sym.optimize import optimize_policy
 from aepilco_sym.problems import get_problem
+from aepilco_sym.synthetic import cartpole_gp_data
 
 
 def _data(rng, n=40):
-    p = get_problem("cartpole")
-    th = rng.uniform(-3, 3, n)
-    X = np.column_stack([rng.standard_normal((n, 3)), np.sin(th), np.cos(th),
-                         rng.uniform(-10, 10, n)])
-    Y = 0.1 * rng.standard_normal((n, 4))
-    hyp = np.vstack([np.log([1.0, 2.0, 2.0, 0.8, 0.8, 5.0])[:, None] * np.ones((1, 4)),
-                     np.full((1, 4), -1.0), np.full((1, 4), -3.0)])
-    return p, X, Y, hyp
+    return (get_problem("cartpole"), *cartpole_gp_data(rng, n))
 
 
 @pytest.fixture(scope="module")
