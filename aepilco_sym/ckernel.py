@@ -26,7 +26,8 @@ from pathlib import Path
 import casadi as ca
 
 #: Compiler flags. -ffast-math lets gcc vectorise exp through glibc's libmvec (see bench/).
-DEFAULT_FLAGS = ("-O3", "-ffast-math", "-march=native", "-fPIC", "-shared")
+DEFAULT_FLAGS = ("-O3", "-ffast-math", "-march=native", "-mprefer-vector-width=512", "-fPIC",
+                 "-shared")
 
 _TEMPLATE = r"""
 #include <math.h>
@@ -74,38 +75,52 @@ static void fwd(const double* A, const double* B, const double* u, const double*
   if (t) *t = tt;
 }}
 
-static void adj(const double* A, const double* B, const double* u, const double* v,
-                const double* wa, const double* wb, const double* W, double sb, double tb,
-                double* Ab, double* Bb, double* ub, double* vb, double* wab, double* wbb,
-                double* Wb) {{
+static void adj(const double* restrict A, const double* restrict B, const double* restrict u,
+                const double* restrict v, const double* restrict wa, const double* restrict wb,
+                const double* restrict W, double sb, double tb, double* restrict Ab,
+                double* restrict Bb, double* restrict ub, double* restrict vb,
+                double* restrict wab, double* restrict wbb, double* restrict Wb) {{
+  /* two passes per column j so that each inner loop vectorises: exp(L) first, then sums */
+  static double e[N_], g[N_];
   for (casadi_int k = 0; k < N_ * D_; ++k) {{ Ab[k] = 0; Bb[k] = 0; }}
   for (casadi_int k = 0; k < N_; ++k) {{ ub[k] = 0; wab[k] = 0; }}
   for (casadi_int j = 0; j < N_; ++j) {{
-    double bj[D_], bbj[D_];
-    for (int d = 0; d < D_; ++d) {{ bj[d] = B[j + d * N_]; bbj[d] = 0; }}
+    double bj[D_];
+    for (int d = 0; d < D_; ++d) bj[d] = B[j + d * N_];
     const double vj = v[j], swbj = sb * wb[j];
-    double gv = 0, gwb = 0;
     for (casadi_int i = 0; i < N_; ++i) {{
       double L = u[i] + vj;
       for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
-      const double e = exp(L);
-      double g = swbj * wa[i] * e;
+      e[i] = exp(L);
+    }}
 #if TR_
-      g += tb * W[i + j * N_] * e;
-      Wb[i + j * N_] = tb * e;
+    if (Wb)  /* CasADi passes NULL when nothing consumes W_bar (iK is data) */
+      for (casadi_int i = 0; i < N_; ++i) Wb[i + j * N_] = tb * e[i];
 #endif
-      ub[i] += g;
-      gv += g;
-      wab[i] += swbj * e;
-      gwb += wa[i] * e;
-      for (int d = 0; d < D_; ++d) {{
-        Ab[i + d * N_] += g * bj[d];
-        bbj[d] += g * A[i + d * N_];
+    double gv = 0, gwb = 0;
+    for (casadi_int i = 0; i < N_; ++i) {{
+      double gi = swbj * wa[i] * e[i];
+#if TR_
+      gi += tb * W[i + j * N_] * e[i];
+#endif
+      g[i] = gi;
+      ub[i] += gi;
+      gv += gi;
+      wab[i] += swbj * e[i];
+      gwb += wa[i] * e[i];
+    }}
+    for (int d = 0; d < D_; ++d) {{
+      const double* restrict Ad = A + d * N_;
+      double* restrict Abd = Ab + d * N_;
+      double acc = 0;
+      for (casadi_int i = 0; i < N_; ++i) {{
+        Abd[i] += g[i] * bj[d];
+        acc += g[i] * Ad[i];
       }}
+      Bb[j + d * N_] = acc;
     }}
     vb[j] = gv;
     wbb[j] = sb * gwb;
-    for (int d = 0; d < D_; ++d) Bb[j + d * N_] = bbj[d];
   }}
 }}
 
@@ -130,12 +145,12 @@ EXPORT const char* {NAME}_name_out(casadi_int i) {{
 EXPORT int adj1_{NAME}(const double** arg, double** res, casadi_int* iw, double* w, int mem) {{
   const int o = NIN + NOUT;  /* first adjoint seed */
   const double sb = arg[o] ? *arg[o] : 0, tb = (TR_ && arg[o + 1]) ? *arg[o + 1] : 0;
-  static double scratchND[2][N_ * D_], scratchN[4][N_], scratchNN[TR_ ? N_ * N_ : 1];
+  static double scratchND[2][N_ * D_], scratchN[4][N_];
   adj(arg[0], arg[1], arg[2], arg[3], arg[4], arg[5], TR_ ? arg[6] : 0, sb, tb,
       res[0] ? res[0] : scratchND[0], res[1] ? res[1] : scratchND[1],
       res[2] ? res[2] : scratchN[0], res[3] ? res[3] : scratchN[1],
       res[4] ? res[4] : scratchN[2], res[5] ? res[5] : scratchN[3],
-      TR_ ? (res[6] ? res[6] : scratchNN) : 0);
+      TR_ ? res[6] : 0);
   return 0;
 }}
 EXPORT casadi_int adj1_{NAME}_n_in(void) {{ return NIN + 2 * NOUT; }}
