@@ -26,7 +26,7 @@ class OptimResult:
 
     theta: np.ndarray  # best parameters seen (n_params,)
     J: float  # objective at theta
-    history: list[float] = field(default_factory=list)  # J at every evaluation
+    history: list[float] = field(default_factory=list)  # J per evaluation (IPOPT: per iterate)
     status: str = ""  # solver's status text
     success: bool = False
     n_iter: int = 0
@@ -82,19 +82,64 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs", max_iter: int = 
                        success=success, n_iter=nit, n_eval=len(tr.history), J0=J0)
 
 
+class _IpoptIterates(ca.Callback):
+    """IPOPT iteration callback: hands every accepted iterate (x, f) to the tracker."""
+
+    def __init__(self, n: int, record: Callable):
+        ca.Callback.__init__(self)
+        self.n, self.record = n, record
+        self.construct("ipopt_iterates", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.n)
+        if name == "f":
+            return ca.Sparsity.dense(1)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.record(np.array(arg[0]).ravel(), float(arg[1]))
+        return [0]
+
+
 def _ipopt(objective, theta0, tr: _Tracker, max_iter: int, extra: dict | None):
-    """IPOPT through casadi.nlpsol on the symbolic J(theta; data)."""
+    """IPOPT through casadi.nlpsol on the symbolic J(theta; data).
+
+    Setup: limited-memory Hessian, no watchdog (its trial steps jumped into the flat,
+    saturated-cost region and stopped there as 'optimal'), every iterate recorded so the best
+    one is returned.
+    """
     fns = objective.functions
     theta = ca.MX.sym("theta", objective.n_params)
-    J = fns.value_grad(theta, *objective.data_args())[0]
+    J = fns.breakdown(theta, *objective.data_args())[0]  # first derivatives only
+
+    def record(x, f):
+        tr.history.append(f)
+        if f < tr.best_J:
+            tr.best_J, tr.best_theta = f, x.copy()
+
+    cb = _IpoptIterates(objective.n_params, record)
     opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
             "ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-6,
-            "ipopt.acceptable_tol": 1e-4}
+            "ipopt.acceptable_tol": 1e-4, "ipopt.watchdog_shortened_iter_trigger": 0, "ipopt.sb": "yes",
+            "iteration_callback": cb}
     opts.update(extra or {})
     solver = ca.nlpsol("policy_ipopt", "ipopt", {"x": theta, "f": J}, opts)
     sol = solver(x0=theta0)
     stats = solver.stats()
-    theta_end = np.array(sol["x"]).ravel()
-    tr(theta_end)  # record the end point through the same path (J and best copy)
+    tr(np.array(sol["x"]).ravel())  # the end point through the same path as BFGS
     return str(stats.get("return_status")), bool(stats.get("success")), int(
         stats.get("iter_count", 0))

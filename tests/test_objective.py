@@ -76,7 +76,7 @@ def test_breakdown_consistent_and_sign_flag(setup):
 @pytest.mark.parametrize("method", ["bfgs", "ipopt"])
 def test_optimisers_reduce_J_and_return_best(setup, method):
     *_, objs = setup
-    obj = objs[("graph", "inline")]
+    obj = objs.get(("compiled", "inline"), objs[("graph", "inline")])  # the default path
     res = optimize_policy(obj, obj.initial_params(), method=method, max_iter=15)
     assert res.J <= res.J0
     assert res.J == min(res.history)
