@@ -65,17 +65,19 @@ class GaussianProcess:
 
 
 def fit_gp(X, Y, *, seed: int = 0, hyp0=None, n_inducing: int | None = None,
-           settings: gp_train.GPTrainSettings | None = None) -> GaussianProcess:
+           settings: gp_train.GPTrainSettings | None = None, Xu0=None) -> GaussianProcess:
     """Train a GP on X (n, D), Y (n, E). FITC with ``n_inducing`` inputs when n exceeds it.
 
-    ``hyp0`` (D+2, E) warm-starts the optimiser (e.g. the previous trial's fit).
+    ``hyp0`` (D+2, E) warm-starts the optimiser (e.g. the previous trial's fit); ``Xu0``
+    (n_inducing, D) warm-starts the FITC inducing inputs.
     """
     X = as_array(X, "X", (None, None))
     Y = as_array(np.asarray(Y, float).reshape(len(Y), -1) if np.ndim(Y) == 1 else Y, "Y",
                  (X.shape[0], None))
     rng = np.random.default_rng(seed)
     if n_inducing is not None and X.shape[0] > n_inducing:
-        hyp, Xu = gp_train.train_fitc(X, Y, n_inducing, hyp0=hyp0, settings=settings, rng=rng)
+        hyp, Xu = gp_train.train_fitc(X, Y, n_inducing, hyp0=hyp0, Xu0=Xu0,
+                                      settings=settings, rng=rng)
         beta, iK = gp_train.precompute_fitc(X, Y, Xu, hyp, settings)
         return GaussianProcess(Xu, beta, iK, hyp, sparse=True)
     hyp = gp_train.train_full(X, Y, hyp0=hyp0, settings=settings, rng=rng)
