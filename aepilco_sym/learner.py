@@ -151,7 +151,16 @@ class TrialRecord:
         """JSON-friendly scalars and short vectors (no rollouts)."""
         out = {k: v for k, v in asdict(self).items() if k not in ("rollouts", "hyp", "Xu",
                                                                    "theta")}
-        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items()}
+        return {k: _jsonable(v) for k, v in out.items()}
+
+
+def _jsonable(v):
+    """numpy arrays to lists and NaN to None, so the JSON is strict."""
+    if isinstance(v, np.ndarray):
+        return [None if not np.isfinite(x) else float(x) for x in v.ravel()]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
 
 
 def data_from_rollouts(problem: Problem, rollouts: Sequence[Rollout]):
@@ -215,11 +224,10 @@ def learn(config: LearnerConfig, history: Sequence[TrialRecord] = (),
         theta = res.theta
         parts = obj.breakdown(theta)
         t = time.perf_counter()
-        pi = list(p.policy_idx)
         pol = obj.policy
 
-        def act(x_obs, _t, theta=theta, pol=pol):
-            return pol.evaluate(theta, p.augment(x_obs)[pi])[0]
+        def act(x_obs, _t, theta=theta, pol=pol, pi=tuple(p.policy_idx)):
+            return pol.evaluate(theta, p.augment(x_obs)[list(pi)])[0]
 
         roll = simulate(p, rng.multivariate_normal(p.m0, p.S0), act, H, rng)
         t_roll = time.perf_counter() - t

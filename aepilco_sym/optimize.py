@@ -134,7 +134,8 @@ def _ipopt(objective, theta0, tr: _Tracker, max_iter: int, extra: dict | None):
     cb = _IpoptIterates(objective.n_params, record)
     opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
             "ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-6,
-            "ipopt.acceptable_tol": 1e-4, "ipopt.watchdog_shortened_iter_trigger": 0, "ipopt.sb": "yes",
+            "ipopt.acceptable_tol": 1e-4, "ipopt.watchdog_shortened_iter_trigger": 0,
+            "ipopt.sb": "yes",
             "iteration_callback": cb}
     opts.update(extra or {})
     solver = ca.nlpsol("policy_ipopt", "ipopt", {"x": theta, "f": J}, opts)

@@ -1,0 +1,127 @@
+"""A run folder on disk: config.json, trials.jsonl (one line per finished trial) and one
+trial_NNN.npz per trial with its data and policy. Every write goes to a temporary file first
+and is moved into place with os.replace, so a crash or Ctrl-C never leaves a half-written file;
+a trial counts as finished once its line is in trials.jsonl (written after its .npz).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from .learner import LearnerConfig, TrialRecord
+from .plant import Rollout
+
+CONFIG = "config.json"
+TRIALS = "trials.jsonl"
+
+
+class RunFolderError(ValueError):
+    """The folder holds something this run must not overwrite or cannot continue."""
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def versions() -> dict:
+    import casadi
+    import scipy
+
+    from . import __version__
+
+    return {"aepilco_sym": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
+            "scipy": scipy.__version__, "python": platform.python_version()}
+
+
+def git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).parent, timeout=5)
+        return out.stdout.strip() or None if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def open_run(out: Path, config: LearnerConfig) -> list[TrialRecord]:
+    """Prepare ``out`` for ``config``; return the trials already finished there.
+
+    A folder with another configuration (any setting but the number of trials differs) raises
+    RunFolderError naming the differing settings; nothing is touched then.
+    """
+    out = Path(out)
+    cfg_path = out / CONFIG
+    if out.exists() and not out.is_dir():
+        raise RunFolderError(f"--out {out} exists and is not a folder")
+    if cfg_path.exists():
+        try:
+            old = json.loads(cfg_path.read_text())["config"]
+        except (ValueError, KeyError) as exc:
+            raise RunFolderError(f"{cfg_path} is not a config written by aepilco") from exc
+        new = config.to_dict()
+        diff = sorted(k for k in set(old) | set(new) if k != "trials" and old.get(k) != new.get(k))
+        if diff:
+            what = ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in diff)
+            raise RunFolderError(f"{out} holds a different run ({what}); choose another --out")
+    elif out.exists() and any(out.iterdir()):
+        raise RunFolderError(f"--out {out} is not empty and holds no aepilco run")
+    out.mkdir(parents=True, exist_ok=True)
+    payload = {"config": config.to_dict(), "versions": versions(), "git_commit": git_commit()}
+    _atomic_write(cfg_path, json.dumps(payload, indent=2).encode())
+    return load_trials(out)
+
+
+def save_trial(out: Path, rec: TrialRecord) -> None:
+    """Write trial_NNN.npz, then add its line to trials.jsonl (both atomically)."""
+    out = Path(out)
+    arrays = {"pred_cost": rec.pred_cost, "pred_cost_std": rec.pred_cost_std,
+              "real_cost": rec.real_cost, "final_state": rec.final_state}
+    for name in ("hyp", "Xu", "theta"):
+        if getattr(rec, name) is not None:
+            arrays[name] = getattr(rec, name)
+    for i, r in enumerate(rec.rollouts):
+        for f in ("x_true", "x_obs", "u", "cost"):
+            arrays[f"rollout{i}_{f}"] = getattr(r, f)
+    tmp = out / f"trial_{rec.trial:03d}.tmp.npz"
+    np.savez(tmp, **arrays)
+    os.replace(tmp, out / f"trial_{rec.trial:03d}.npz")
+    lines = [ln for ln in _read_lines(out) if json.loads(ln)["trial"] < rec.trial]
+    lines.append(json.dumps(rec.summary() | {"n_rollouts": len(rec.rollouts)}))
+    _atomic_write(out / TRIALS, ("\n".join(lines) + "\n").encode())
+
+
+def _read_lines(out: Path) -> list[str]:
+    path = Path(out) / TRIALS
+    return [ln for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
+
+
+def load_trials(out: Path) -> list[TrialRecord]:
+    """The finished trials of a run folder, in order, as TrialRecords."""
+    recs = []
+    for ln in _read_lines(out):
+        meta = json.loads(ln)
+        k = meta["trial"]
+        with np.load(Path(out) / f"trial_{k:03d}.npz") as z:
+            arr = {name: z[name] for name in z.files}
+        rolls = [Rollout(*(arr[f"rollout{i}_{f}"] for f in ("x_true", "x_obs", "u", "cost")))
+                 for i in range(meta["n_rollouts"])]
+        fields = {f: meta[f] for f in ("trial", "n_train", "alpha", "t_gp", "t_opt",
+                                       "t_rollout", "opt_status", "opt_iters", "opt_evals",
+                                       "J0", "J", "success")}
+        fields["J0"], fields["J"] = (float("nan") if v is None else v
+                                     for v in (fields["J0"], fields["J"]))
+        recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
+                                pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
+                                final_state=arr["final_state"], rollouts=rolls,
+                                hyp=arr.get("hyp"), Xu=arr.get("Xu"), theta=arr.get("theta")))
+    return recs
