@@ -25,6 +25,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from .kernel_block import block_source
+
 #: Compiler flags. -ffast-math lets gcc vectorise exp through glibc's libmvec (see bench/).
 DEFAULT_FLAGS = ("-O3", "-ffast-math", "-march=native", "-mprefer-vector-width=512", "-fPIC",
                  "-shared")
@@ -195,16 +197,11 @@ def kernel_source(N: int, D: int, with_trace: bool, name: str) -> str:
     return _TEMPLATE.format(N=N, D=D, TR=int(with_trace), NAME=name)
 
 
-@cache
-def qkernel_compiled(N: int, D: int, with_trace: bool,
-                     flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
-    """casadi Function with the signature of qkernel_graph(N, D, with_trace), compiled C."""
+def _build(base: str, src: str, flags: tuple[str, ...]) -> ca.Function:
+    """Compile ``src`` (exporting ``base`` and ``adj1_<base>``) into the cache; load it."""
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC); use kernel='graph' instead")
-    tag = "tr" if with_trace else "s"
-    base = f"qkernel_{tag}_N{N}_D{D}"
-    src = kernel_source(N, D, with_trace, base)
     digest = hashlib.sha1((src + " ".join(flags) + cc + _cpu_tag()).encode()).hexdigest()[:12]
     so = cache_dir() / f"{base}_{digest}.so"
     if not so.exists():
@@ -218,3 +215,25 @@ def qkernel_compiled(N: int, D: int, with_trace: bool,
                 raise RuntimeError(f"compiling {c_file.name} failed:\n{proc.stderr}")
             os.replace(out, so)  # atomic: concurrent processes never load a partial file
     return ca.external(base, str(so))
+
+
+@cache
+def qkernel_compiled(N: int, D: int, with_trace: bool,
+                     flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
+    """casadi Function with the signature of qkernel_graph(N, D, with_trace), compiled C."""
+    tag = "tr" if with_trace else "s"
+    base = f"qkernel_{tag}_N{N}_D{D}"
+    return _build(base, kernel_source(N, D, with_trace, base), flags)
+
+
+@cache
+def gp_block_compiled(N: int, D: int, E: int, latent: bool,
+                      flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
+    """The compiled GP-moments block of kernel_block.py (inputs X, m, beta, hyp, iB, ldGa, T,
+    ldG[, iK]; outputs M, C, s[, t]) with its exact adjoint."""
+    base = f"gpblock_N{N}_D{D}_E{E}_L{int(latent)}"
+    return _build(base, block_source(N, D, E, latent, base), flags)
+
+
+#: gp_moments_expr(kernel=qkernel_compiled) runs its whole N-sized part through this block.
+qkernel_compiled.moments_block = gp_block_compiled

@@ -15,6 +15,11 @@ R = S (Lambda_a^-1 + Lambda_b^-1) + I) and T = R^-1 S = P^-1 - P^-1/2 G^-1 P^-1/
 
 which splits into u_i + v_j + (zeta_a T)_i . zeta_b,j: the form qkernel.py reduces.
 Only SPD D x D matrices are factorised, so S may be singular (S = 0 gives the plain prediction).
+
+A kernel with a ``moments_block`` attribute (ckernel.qkernel_compiled) replaces every N-sized
+part by one compiled call with its own adjoint (kernel_block.py); the D x D factorisations
+and the assembly of S_y are then two small SX Functions (``_block_prep``, ``_block_assemble``).
+The graph below stays the reference the tests compare it with.
 """
 
 from __future__ import annotations
@@ -41,6 +46,14 @@ def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, kernel=None):
     kernel = kernel or qkernel_graph
     N, D = X.shape
     E = beta.shape[1]
+    block = getattr(kernel, "moments_block", None)
+    if block is not None:
+        iB, ldGa, T, ldG = _block_prep(D, E)(S, hyp)
+        latent = iK is not None
+        outs = block(N, D, E, latent)(X, m, beta, hyp, iB, ldGa, T, ldG, *([iK] if latent else []))
+        M, C, s = outs[:3]
+        Sy = _block_assemble(E, latent)(M, s, *([outs[3], hyp[D, :].T] if latent else []))
+        return M, Sy, C
     onesN = ca.DM.ones(N, 1)
     invD = spd_inv_logdet(D)
     nu = X - onesN @ m.T  # (N, D)
@@ -84,6 +97,51 @@ def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, kernel=None):
             Sy[b][a] = Sy[a][b]
     Sy = ca.vertcat(*[ca.horzcat(*row) for row in Sy])
     return M, Sy, C
+
+
+def _pairs(E: int):
+    """The output pairs (a, b), a <= b, in the order of the block's s and T."""
+    return [(a, b) for a in range(E) for b in range(a, E)]
+
+
+@cache
+def _block_prep(D: int, E: int) -> ca.Function:
+    """SX ``(S, hyp) -> iB (D, D*E), ldGa (E,), T (D, D*P), ldG (P,)`` for the compiled block."""
+    S, hyp = ca.SX.sym("S", D, D), ca.SX.sym("hyp", D + 2, E)
+    invD = spd_inv_logdet(D)
+    iell2 = [ca.exp(-2 * hyp[:D, a]) for a in range(E)]
+    iB, ldGa, T, ldG = [], [], [], []
+    for a in range(E):
+        ih = ca.sqrt(iell2[a])
+        Ginv, ld = invD(ca.SX.eye(D) + ca.diag(ih) @ S @ ca.diag(ih))
+        iB.append(ca.diag(ih) @ Ginv @ ca.diag(ih))
+        ldGa.append(ld)
+    for a, b in _pairs(E):
+        p = iell2[a] + iell2[b]
+        ph = ca.sqrt(p)
+        Ginv, ld = invD(ca.SX.eye(D) + ca.diag(ph) @ S @ ca.diag(ph))
+        T.append(ca.diag(1 / p) - ca.diag(1 / ph) @ Ginv @ ca.diag(1 / ph))
+        ldG.append(ld)
+    return ca.Function("gp_block_prep", [S, hyp], [ca.horzcat(*iB), ca.vertcat(*ldGa),
+                       ca.horzcat(*T), ca.vertcat(*ldG)], ["S", "hyp"],
+                       ["iB", "ldGa", "T", "ldG"])
+
+
+@cache
+def _block_assemble(E: int, latent: bool) -> ca.Function:
+    """SX ``(M, s[, t, log_sf]) -> S_y``: S_ab = s_ab - M_a M_b (+ sf_a^2 - t_a or the jitter)."""
+    M, s = ca.SX.sym("M", E), ca.SX.sym("s", len(_pairs(E)))
+    ins = [M, s]
+    if latent:
+        t, lsf = ca.SX.sym("t", E), ca.SX.sym("log_sf", E)
+        ins += [t, lsf]
+    Sy = [[None] * E for _ in range(E)]
+    for k, (a, b) in enumerate(_pairs(E)):
+        Sy[a][b] = s[k] - M[a] * M[b]
+        if a == b:
+            Sy[a][a] += ca.exp(2 * lsf[a]) - t[a] if latent else POLICY_JITTER
+        Sy[b][a] = Sy[a][b]
+    return ca.Function("gp_block_assemble", ins, [ca.vertcat(*[ca.horzcat(*r) for r in Sy])])
 
 
 @cache
