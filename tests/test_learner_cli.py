@@ -1,0 +1,157 @@
+"""The learning loop and the aepilco command: records, resume, bad input, interruption."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from aepilco_sym import cli, runio
+from aepilco_sym.learner import LearnerConfig, SuccessRule, learn, trials_to_success
+
+FAST = ["--max-iter", "3", "--n-centres", "5"]
+
+
+def run_cli(args):
+    """cli.main's return code, or argparse's exit code."""
+    try:
+        return cli.main(args)
+    except SystemExit as exc:
+        return exc.code
+
+
+def test_success_rule():
+    rule = SuccessRule(0.1, 10)
+    c = np.ones(40)
+    assert not rule(c)
+    c[-10:] = 0.05
+    assert rule(c)
+    c[-3] = 0.2
+    assert not rule(c)
+    assert not rule(np.zeros(5))  # shorter than the hold
+
+
+def test_alpha_schedule_and_config_checks():
+    assert LearnerConfig().alpha_at(3) == 0.0
+    assert LearnerConfig(method="aepilco").alpha_at(1) == 0.3  # the paper's cart-pole value
+    cfg = LearnerConfig(method="aepilco", alpha=0.1, alpha_decay=0.2)
+    assert math.isclose(cfg.alpha_at(2), 0.1 * math.exp(-0.4))
+    for bad in ({"alpha": float("nan")}, {"alpha_decay": -1.0}, {"trials": 0},
+                {"problem": "cartpol"}, {"optimizer": "sgd"}, {"method": "ppo"}):
+        with pytest.raises(ValueError):
+            LearnerConfig(**bad)
+
+
+def test_trials_to_success():
+    class R:
+        def __init__(self, k, s):
+            self.trial, self.success = k, s
+    recs = [R(0, False), R(1, False), R(2, True), R(3, True)]
+    assert trials_to_success(recs) == (2, True)
+    assert trials_to_success(recs + [R(4, False)]) == (2, False)
+    assert trials_to_success(recs[:2]) == (None, False)
+
+
+def test_learn_records_shapes():
+    cfg = LearnerConfig(trials=1, max_iter=3, n_centres=5, seed=1)
+    recs = list(learn(cfg))
+    assert [r.trial for r in recs] == [0, 1]
+    r = recs[1]
+    assert r.n_train == 40 and r.pred_cost.shape == r.real_cost.shape == (40,)
+    assert r.final_state.shape == (4,) and r.theta.shape == (5 * 5 + 5 + 5,)
+    assert r.hyp.shape == (8, 4) and r.Xu is None
+    assert np.all(r.pred_cost_std >= 0) and r.t_opt > 0 and r.opt_evals >= 1
+    assert np.allclose(r.real_cost, r.rollouts[0].cost[1:])
+
+
+def test_run_folder_and_resume_matches_uninterrupted(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--out", str(a)]) == 0
+    assert run_cli(["run", "cartpole", "--trials", "2", *FAST, "--out", str(a)]) == 0
+    assert run_cli(["run", "cartpole", "--trials", "2", *FAST, "--out", str(b),
+                    "--no-plots"]) == 0
+    for f in ("config.json", "trials.jsonl", "trial_000.npz", "trial_002.npz",
+              "cost_latest.png", "states_latest.png", "learning_curve.png"):
+        assert (a / f).exists(), f
+    cfg = json.loads((a / "config.json").read_text())
+    assert cfg["config"]["problem"] == "cartpole" and "casadi" in cfg["versions"]
+    ra, rb = runio.load_trials(a), runio.load_trials(b)
+    assert [r.trial for r in ra] == [r.trial for r in rb] == [0, 1, 2]
+    for x, y in zip(ra, rb, strict=True):
+        assert np.array_equal(x.real_cost, y.real_cost)
+        if x.trial:
+            assert np.array_equal(x.theta, y.theta) and np.array_equal(x.hyp, y.hyp)
+            assert x.J == y.J
+    # --resume extends with the folder's own settings
+    assert run_cli(["run", "cartpole", "--resume", str(b), "--trials", "3"]) == 0
+    assert [r.trial for r in runio.load_trials(b)] == [0, 1, 2, 3]
+
+
+@pytest.mark.parametrize("args", [
+    ["run", "cartpol"],
+    ["run", "cartpole", "--method", "aepilco", "--alpha", "nan"],
+    ["run", "cartpole", "--method", "aepilco", "--alpha", "inf"],
+    ["run", "cartpole", "--method", "aepilco", "--alpha-decay", "-0.5"],
+    ["run", "cartpole", "--method", "aepilco", "--alpha-decay", "fast"],
+    ["run", "cartpole", "--trials", "0"],
+    ["run", "cartpole", "--trials", "-3"],
+])
+def test_bad_arguments_exit_2(args, tmp_path):
+    assert run_cli([*args, "--out", str(tmp_path / "x")]) == 2
+    assert not (tmp_path / "x").exists()
+
+
+def test_folder_of_another_run_is_refused_untouched(tmp_path):
+    out = tmp_path / "run"
+    assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--out", str(out),
+                    "--no-plots"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert run_cli(["run", "pendubot", "--trials", "1", "--out", str(out)]) == 2
+    assert run_cli(["run", "cartpole", "--trials", "1", "--max-iter", "4", "--n-centres", "5",
+                    "--out", str(out)]) == 2
+    assert run_cli(["run", "pendubot", "--resume", str(out)]) == 2
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    assert run_cli(["run", "cartpole", "--out", str(other)]) == 2
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in other.iterdir()] == ["notes.txt"]
+
+
+def test_ctrl_c_keeps_finished_trials(tmp_path, monkeypatch):
+    real_learn = cli.learn
+
+    def interrupted(config, history=(), progress=None):
+        gen = real_learn(config, history=history, progress=progress)
+        yield next(gen)  # the random rollouts finish
+        yield next(gen)  # trial 1 finishes
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "learn", interrupted)
+    out = tmp_path / "run"
+    assert run_cli(["run", "cartpole", "--trials", "3", *FAST, "--out", str(out),
+                    "--no-plots"]) == 130
+    assert [r.trial for r in runio.load_trials(out)] == [0, 1]
+    monkeypatch.setattr(cli, "learn", real_learn)
+    assert run_cli(["run", "cartpole", "--trials", "2", *FAST, "--out", str(out),
+                    "--no-plots"]) == 0
+    assert [r.trial for r in runio.load_trials(out)] == [0, 1, 2]
+
+
+def test_list(capsys):
+    assert run_cli(["list"]) == 0
+    text = capsys.readouterr().out
+    for name in ("cartpole", "pendubot", "double_pendulum", "cart_double_pendulum"):
+        assert name in text
+
+
+@pytest.mark.slow
+def test_learns_cartpole_swing_up_a_little():
+    """End to end: after a few trials the real cost is well below the random rollout's."""
+    cfg = LearnerConfig(trials=3, max_iter=60, n_centres=30, seed=0)
+    recs = list(learn(cfg))
+    random_cost = recs[0].real_cost.sum()
+    best = min(r.real_cost.sum() for r in recs[1:])
+    assert best < 0.7 * random_cost
