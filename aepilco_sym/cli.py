@@ -113,7 +113,7 @@ def cmd_run(a, ap) -> int:
     from tqdm import tqdm
 
     from . import runio
-    from .plots import plot_cost, plot_learning_curve, plot_states
+    from .plots import animate_rollout, plot_cost, plot_learning_curve, plot_states
 
     if a.resume is not None:
         try:
@@ -166,6 +166,8 @@ def cmd_run(a, ap) -> int:
         print(f"\ninterrupted; {len(records) - 1} finished trials are saved in {out}; "
               "rerun the same command to continue", file=sys.stderr)
         return 130
+    if not a.no_plots and len(records) > 1:
+        animate_rollout(records[-1], problem, out / "rollout_latest.gif")
     first, stayed = trials_to_success(records)
     interaction = sum(len(r.u) for rec in records for r in rec.rollouts) * problem.dt
     ctrl = [r for r in records if r.trial > 0]

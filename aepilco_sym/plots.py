@@ -71,3 +71,46 @@ def plot_learning_curve(records: Sequence[TrialRecord], problem: Problem, path: 
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def body_points(problem: Problem, x: np.ndarray) -> np.ndarray:
+    """Drawing points (k, 2) of the mechanism at ODE state x: cart/base, joints, tip."""
+    c = dict(problem.constants)
+    if problem.name == "cartpole":
+        px, th = x[0], x[3]
+        return np.array([[px, 0.0], [px + c["l"] * np.sin(th), -c["l"] * np.cos(th)]])
+    if problem.name in ("pendubot", "double_pendulum"):
+        th1, th2 = x[2], x[3]
+        p1 = np.array([c["l1"] * np.sin(th1), c["l1"] * np.cos(th1)])
+        return np.array([[0.0, 0.0], p1, p1 + [c["l2"] * np.sin(th2), c["l2"] * np.cos(th2)]])
+    if problem.name == "cart_double_pendulum":
+        px, th1, th2 = x[0], x[4], x[5]
+        p1 = np.array([px - c["l2"] * np.sin(th1), c["l2"] * np.cos(th1)])
+        return np.array([[px, 0.0], p1, p1 + [-c["l3"] * np.sin(th2), c["l3"] * np.cos(th2)]])
+    raise ValueError(f"no drawing for problem {problem.name!r}")
+
+
+def animate_rollout(rec: TrialRecord, problem: Problem, path: Path) -> None:
+    """GIF of the trial's (last) rollout on the true plant, real cost in the title."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    r = rec.rollouts[-1]
+    pts = np.array([body_points(problem, x) for x in r.x_true])  # (T, k, 2)
+    reach = float(np.abs(pts[..., 1]).max()) + 0.2
+    xmin, xmax = min(pts[..., 0].min(), -reach) - 0.2, max(pts[..., 0].max(), reach) + 0.2
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.set(xlim=(xmin, xmax), ylim=(-reach, reach))
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.axhline(0, color="0.8", lw=1)
+    (line,) = ax.plot([], [], "-o", lw=3, ms=6)
+    title = ax.set_title("")
+
+    def frame(i):
+        line.set_data(pts[i, :, 0], pts[i, :, 1])
+        title.set_text(f"{problem.name} trial {rec.trial}  t={i * problem.dt:.2f}s  "
+                       f"c={r.cost[i]:.2f}")
+        return line, title
+
+    anim = FuncAnimation(fig, frame, frames=len(pts), blit=False)
+    anim.save(path, writer=PillowWriter(fps=max(1, round(1 / problem.dt))))
+    plt.close(fig)

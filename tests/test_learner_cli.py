@@ -73,7 +73,8 @@ def test_run_folder_and_resume_matches_uninterrupted(tmp_path):
     assert run_cli(["run", "cartpole", "--trials", "2", *FAST, "--out", str(b),
                     "--no-plots"]) == 0
     for f in ("config.json", "trials.jsonl", "trial_000.npz", "trial_002.npz",
-              "cost_latest.png", "states_latest.png", "learning_curve.png"):
+              "cost_latest.png", "states_latest.png", "learning_curve.png",
+              "rollout_latest.gif"):
         assert (a / f).exists(), f
     cfg = json.loads((a / "config.json").read_text())
     assert cfg["config"]["problem"] == "cartpole" and "casadi" in cfg["versions"]
@@ -155,3 +156,18 @@ def test_learns_cartpole_swing_up_a_little():
     random_cost = recs[0].real_cost.sum()
     best = min(r.real_cost.sum() for r in recs[1:])
     assert best < 0.7 * random_cost
+
+
+@pytest.mark.parametrize("name", ["cartpole", "pendubot", "double_pendulum",
+                                  "cart_double_pendulum"])
+def test_body_points_tip_matches_cost_geometry(name):
+    """The drawing's tip is where the cost says: at the target, c = 0 and the tip is highest."""
+    from aepilco_sym.plots import body_points
+    from aepilco_sym.problems import get_problem
+
+    p = get_problem(name)
+    target = np.asarray(p.cost_target[: p.n_state])
+    assert p.cost(target) < 1e-12
+    up = body_points(p, target)
+    down = body_points(p, p.m0)
+    assert up[-1, 1] > 0 > down[-1, 1]
