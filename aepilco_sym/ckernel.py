@@ -27,9 +27,10 @@ import casadi as ca
 
 from .kernel_block import block_source
 
-#: Compiler flags. -ffast-math lets gcc vectorise exp through glibc's libmvec (see bench/).
-DEFAULT_FLAGS = ("-O3", "-ffast-math", "-march=native", "-mprefer-vector-width=512", "-fPIC",
-                 "-shared")
+#: Compiler flags. -ffast-math lets gcc vectorise exp through glibc's libmvec (see bench/);
+#: -funroll-loops is worth ~6% on the block's reverse pass (256-bit vectors: 25% slower).
+DEFAULT_FLAGS = ("-O3", "-ffast-math", "-march=native", "-mprefer-vector-width=512",
+                 "-funroll-loops", "-fPIC", "-shared")
 
 _TEMPLATE = r"""
 #include <math.h>
