@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .learner import PAPER_ALPHA, LearnerConfig, TrialRecord, learn, trials_to_success
+from .learner import PAPER_ALPHA, LearnerConfig, TrialRecord, trials_to_success
 from .problems import PROBLEMS, get_problem
 
 
@@ -113,7 +113,7 @@ def cmd_run(a, ap) -> int:
     from tqdm import tqdm
 
     from . import runio
-    from .plots import animate_rollout, plot_cost, plot_learning_curve, plot_states
+    from .runner import run_to_folder
 
     if a.resume is not None:
         try:
@@ -136,7 +136,6 @@ def cmd_run(a, ap) -> int:
         print(f"{out}: resuming after trial {history[-1].trial}")
     print(f"{problem.name}: {config.method}, {config.trials} trials, seed {config.seed}, "
           f"optimizer {config.optimizer} ({config.max_iter} iterations), output {out}")
-    records = list(history)
     bar = None
 
     def progress(trial, n_eval, best):
@@ -148,26 +147,23 @@ def cmd_run(a, ap) -> int:
         bar.n = n_eval
         bar.set_postfix(J=f"{best:.3f}", refresh=True)
 
+    def on_record(rec):
+        nonlocal bar
+        if bar is not None:
+            bar.close()
+            bar = None
+        tqdm.write(_summary_line(rec))
+
     try:
-        for rec in learn(config, history=history, progress=progress):
-            if bar is not None:
-                bar.close()
-                bar = None
-            runio.save_trial(out, rec)
-            records.append(rec)
-            tqdm.write(_summary_line(rec))
-            if not a.no_plots and rec.trial > 0:
-                plot_cost(rec, problem, out / "cost_latest.png")
-                plot_states(rec, problem, out / "states_latest.png")
-                plot_learning_curve(records, problem, out / "learning_curve.png")
+        records = run_to_folder(config, out, plots=not a.no_plots, progress=progress,
+                                on_record=on_record)
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()
-        print(f"\ninterrupted; {len(records) - 1} finished trials are saved in {out}; "
+        done = runio.load_trials(out)
+        print(f"\ninterrupted; {len(done) - 1} finished trials are saved in {out}; "
               "rerun the same command to continue", file=sys.stderr)
         return 130
-    if not a.no_plots and len(records) > 1:
-        animate_rollout(records[-1], problem, out / "rollout_latest.gif")
     first, stayed = trials_to_success(records)
     interaction = sum(len(r.u) for rec in records for r in rec.rollouts) * problem.dt
     ctrl = [r for r in records if r.trial > 0]

@@ -122,7 +122,9 @@ def test_folder_of_another_run_is_refused_untouched(tmp_path):
 
 
 def test_ctrl_c_keeps_finished_trials(tmp_path, monkeypatch):
-    real_learn = cli.learn
+    from aepilco_sym import runner
+
+    real_learn = runner.learn
 
     def interrupted(config, history=(), progress=None):
         gen = real_learn(config, history=history, progress=progress)
@@ -130,12 +132,12 @@ def test_ctrl_c_keeps_finished_trials(tmp_path, monkeypatch):
         yield next(gen)  # trial 1 finishes
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "learn", interrupted)
+    monkeypatch.setattr(runner, "learn", interrupted)
     out = tmp_path / "run"
     assert run_cli(["run", "cartpole", "--trials", "3", *FAST, "--out", str(out),
                     "--no-plots"]) == 130
     assert [r.trial for r in runio.load_trials(out)] == [0, 1]
-    monkeypatch.setattr(cli, "learn", real_learn)
+    monkeypatch.setattr(runner, "learn", real_learn)
     assert run_cli(["run", "cartpole", "--trials", "2", *FAST, "--out", str(out),
                     "--no-plots"]) == 0
     assert [r.trial for r in runio.load_trials(out)] == [0, 1, 2]
