@@ -146,11 +146,12 @@ class TrialRecord:
     hyp: np.ndarray | None = None  # GP hyperparameters used to plan this trial
     Xu: np.ndarray | None = None  # FITC inducing inputs, if sparse
     theta: np.ndarray | None = None  # policy parameters run in this trial
+    pred_logdet: np.ndarray | None = None  # (H,) predicted ln|Sigma_t|, t = 1..H
 
     def summary(self) -> dict:
         """JSON-friendly scalars and short vectors (no rollouts)."""
-        out = {k: v for k, v in asdict(self).items() if k not in ("rollouts", "hyp", "Xu",
-                                                                   "theta")}
+        out = {k: v for k, v in asdict(self).items()
+               if k not in ("rollouts", "hyp", "Xu", "theta", "pred_logdet")}
         return {k: _jsonable(v) for k, v in out.items()}
 
 
@@ -236,7 +237,7 @@ def learn(config: LearnerConfig, history: Sequence[TrialRecord] = (),
         rec = TrialRecord(k, len(X), alpha, t_gp, t_opt, t_roll, res.status, res.n_iter,
                           res.n_eval, res.J0, res.J, parts["Ec"],
                           np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
-                          rule(real), [roll], hyp, Xu, theta)
+                          rule(real), [roll], hyp, Xu, theta, parts["logdet"])
         rollouts.append(roll)
         log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)
         yield rec

@@ -86,7 +86,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
     out = Path(out)
     arrays = {"pred_cost": rec.pred_cost, "pred_cost_std": rec.pred_cost_std,
               "real_cost": rec.real_cost, "final_state": rec.final_state}
-    for name in ("hyp", "Xu", "theta"):
+    for name in ("hyp", "Xu", "theta", "pred_logdet"):
         if getattr(rec, name) is not None:
             arrays[name] = getattr(rec, name)
     for i, r in enumerate(rec.rollouts):
@@ -123,5 +123,6 @@ def load_trials(out: Path) -> list[TrialRecord]:
         recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
                                 pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
                                 final_state=arr["final_state"], rollouts=rolls,
-                                hyp=arr.get("hyp"), Xu=arr.get("Xu"), theta=arr.get("theta")))
+                                hyp=arr.get("hyp"), Xu=arr.get("Xu"), theta=arr.get("theta"),
+                                pred_logdet=arr.get("pred_logdet")))
     return recs

@@ -45,9 +45,13 @@ def _gif_trial(out: Path) -> int:
 
 
 def run_task(config_dict: dict, out: str, plots: bool = False) -> dict:
-    """Picklable task for process pools and Dask workers: run, then a small summary."""
+    """Picklable task for process pools and Dask workers: run, then a small summary.
+    BLAS is limited to one thread per task (tasks run side by side)."""
+    from threadpoolctl import threadpool_limits
+
     from .learner import trials_to_success
 
+    threadpool_limits(1)
     recs = run_to_folder(LearnerConfig(**config_dict), Path(out), plots=plots)
     first, stayed = trials_to_success(recs)
     return {"out": str(out), "trials_done": recs[-1].trial, "trials_to_success": first,

@@ -1,0 +1,301 @@
+"""Report step: reads only the run folders, writes results (CSV/JSON/PNG) and REPRODUCTION.md.
+
+    python -m paper_repro.report [--runs DIR] [--variant paper|reference|quick]
+                                 [--results DIR] [--markdown FILE]
+
+Definitions (written into REPRODUCTION.md too):
+- trials to success: the first controlled trial whose real cost stays below 0.1 over its last
+  10 steps (aepilco_sym.learner.SuccessRule); a run that never succeeds counts as
+  budget + 1 in medians and paired tests ("> budget" when the median lands there).
+- convergent trial: that first successful trial; Table 6's distance is the Euclidean norm of
+  (predicted E[c_t] - real c_t) over its steps, as the paper.
+- Table 8: total wall time up to and including the convergent trial, and mean per trial.
+- Figure 3: mean real cost of the last 16/30/20/70 steps per trial, averaged over seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from aepilco_sym.learner import trials_to_success
+from aepilco_sym.runio import load_trials
+
+from .configs import METHODS, SYSTEMS
+from .run import DEFAULT_OUT
+
+RESULTS = Path(__file__).parent / "results"
+MARKDOWN = Path(__file__).parent.parent / "REPRODUCTION.md"
+
+
+def collect(root: Path) -> list[dict]:
+    """One row per run folder under root/<system>/<method>/seed<k>."""
+    rows = []
+    for system in SYSTEMS:
+        for method in METHODS:
+            base = root / system / method
+            if not base.exists():
+                continue
+            for run in sorted(base.glob("seed*")):
+                recs = load_trials(run) if (run / "trials.jsonl").exists() else []
+                if not recs:
+                    continue
+                cfg = json.loads((run / "config.json").read_text())["config"]
+                first, stayed = trials_to_success(recs)
+                ctrl = [r for r in recs if r.trial > 0]
+                conv = next((r for r in ctrl if r.trial == first), None)
+                upto = [r for r in ctrl if first is None or r.trial <= first]
+                tail = SYSTEMS[system].tail_steps
+                rows.append({
+                    "system": system, "method": method, "seed": cfg["seed"],
+                    "budget": cfg["trials"], "trials_done": recs[-1].trial,
+                    "complete": recs[-1].trial >= cfg["trials"],
+                    "trials_to_success": first, "stayed_solved": stayed,
+                    "distance": (float(np.linalg.norm(conv.pred_cost - conv.real_cost))
+                                 if conv is not None else None),
+                    "time_total": float(sum(r.t_gp + r.t_opt + r.t_rollout for r in upto)),
+                    "time_per_trial": float(np.mean([r.t_gp + r.t_opt + r.t_rollout
+                                                     for r in ctrl])) if ctrl else None,
+                    "tail_cost": [float(np.mean(r.real_cost[-tail:])) for r in ctrl],
+                    "conv_pred": conv.pred_cost.tolist() if conv is not None else None,
+                    "conv_real": conv.real_cost.tolist() if conv is not None else None,
+                    "alpha_per_trial": [r.alpha for r in ctrl],
+                    # mean predicted ln|Sigma_t| per trial: the spread the exploration term acts on
+                    "spread": [float(np.mean(r.pred_logdet)) for r in ctrl
+                               if r.pred_logdet is not None],
+                })
+    return rows
+
+
+def _censored(rows):
+    return np.array([r["trials_to_success"] if r["trials_to_success"] is not None
+                     else r["budget"] + 1 for r in rows], float)
+
+
+def _med_iqr(x: np.ndarray, budget: int) -> str:
+    if len(x) == 0:
+        return "-"
+    q1, med, q3 = np.percentile(x, [25, 50, 75])
+
+    def f(v):
+        return f"> {budget}" if v > budget else f"{v:g}"
+
+    return f"{f(med)} [{f(q1)}, {f(q3)}]"
+
+
+def tables(rows: list[dict]) -> dict:
+    """Table 7/6/8 analogs and paired tests, per system and method."""
+    from scipy.stats import wilcoxon
+
+    out = {}
+    for system, setup in SYSTEMS.items():
+        srows = [r for r in rows if r["system"] == system]
+        if not srows:
+            continue
+        per = {}
+        for method in METHODS:
+            m = [r for r in srows if r["method"] == method and r["complete"]]
+            if not m:
+                continue
+            budget = m[0]["budget"]
+            tts = _censored(m)
+            dist = [r["distance"] for r in m if r["distance"] is not None]
+            tot = [r["time_total"] for r in m if r["trials_to_success"] is not None]
+            per[method] = {
+                "runs": len(m), "budget": budget,
+                "success_rate": float(np.mean([r["trials_to_success"] is not None for r in m])),
+                "trials_to_success": _med_iqr(tts, budget),
+                "distance": _med_iqr(np.array(dist), 10**9) if dist else "-",
+                "time_total_s": f"{np.median(tot):.0f}" if tot else "-",
+                "time_per_trial_s": f"{np.median([r['time_per_trial'] for r in m]):.1f}",
+                "seeds": sorted(r["seed"] for r in m),
+                "spread": (float(np.median([np.mean(r["spread"]) for r in m if r["spread"]]))
+                           if any(r["spread"] for r in m) else None),
+            }
+        tests = {}
+        base = {r["seed"]: r for r in srows if r["method"] == "pilco" and r["complete"]}
+        for method in METHODS:
+            if method == "pilco":
+                continue
+            other = {r["seed"]: r for r in srows if r["method"] == method and r["complete"]}
+            seeds = sorted(set(base) & set(other))
+            if len(seeds) < 2:
+                continue
+            a = _censored([base[s] for s in seeds])
+            b = _censored([other[s] for s in seeds])
+            d = a - b
+            p = 1.0 if np.all(d == 0) else float(wilcoxon(a, b).pvalue)
+            tests[method] = {"pairs": len(seeds), "median_pilco_minus_method": float(np.median(d)),
+                             "wilcoxon_p": p}
+        out[system] = {"methods": per, "paired": tests, "paper_trials": setup.paper_trials,
+                       "paper_distance": setup.paper_distance, "paper_time": setup.paper_time}
+    return out
+
+
+def verdict(system: str, t: dict) -> str:
+    """Plain words per system from the paired tests."""
+    words = []
+    for method, r in t["paired"].items():
+        diff, p = r["median_pilco_minus_method"], r["wilcoxon_p"]
+        if p < 0.05:
+            how = "fewer" if diff > 0 else "more"
+            words.append(f"{method} needs {how} trials than PILCO (median paired difference "
+                         f"{diff:+g}, Wilcoxon p = {p:.3g}, {r['pairs']} seeds)")
+        else:
+            words.append(f"{method}: no significant difference from PILCO (median paired "
+                         f"difference {diff:+g}, p = {p:.3g}, {r['pairs']} seeds)")
+    meth = t["methods"]
+    base = meth.get("pilco", {}).get("spread")
+    for reward, literal in (("aepilco-fixed", "aepilco-fixed-literal"),
+                            ("aepilco-decay", "aepilco-decay-literal")):
+        sr, sl = meth.get(reward, {}).get("spread"), meth.get(literal, {}).get("spread")
+        if base is None or sr is None or sl is None:
+            continue
+        more = reward if sr - base >= sl - base else literal
+        words.append(f"sign: mean predicted ln|Sigma_t| vs PILCO is {sr - base:+.2f} with "
+                     f"{reward} (entropy rewarded) and {sl - base:+.2f} with {literal} "
+                     f"(Eq. 12 as printed), so {more} is the reading that explores more, "
+                     "as the paper's text says a larger alpha should")
+    return "; ".join(words) if words else "not enough paired runs for a comparison"
+
+
+def figures(rows: list[dict], results: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = []
+    for system, setup in SYSTEMS.items():
+        srows = [r for r in rows if r["system"] == system]
+        if not srows:
+            continue
+        # Figure 2 analog: the first seed where both PILCO and AEPILCO (fixed) converged
+        pil = {r["seed"]: r for r in srows if r["method"] == "pilco" and r["conv_pred"]}
+        aep = {r["seed"]: r for r in srows if r["method"] == "aepilco-fixed" and r["conv_pred"]}
+        both = sorted(set(pil) & set(aep))
+        if both:
+            s = both[0]
+            fig, ax = plt.subplots(figsize=(7, 3.5))
+            for r, mk, name in ((pil[s], "o", "PILCO"), (aep[s], "s", "AEPILCO")):
+                t = np.arange(1, len(r["conv_real"]) + 1)
+                ax.plot(t, r["conv_pred"], f"-{mk}", ms=3, label=f"{name} predicted")
+                ax.plot(t, r["conv_real"], f"--{mk}", ms=3, label=f"{name} real")
+            ax.set(xlabel="step", ylabel="cost", title=f"{system}: convergent trial, seed {s}")
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            path = results / f"fig2_{system}.png"
+            fig.savefig(path, dpi=100)
+            plt.close(fig)
+            made.append(path.name)
+        # Figure 3 analog: mean tail cost per trial over seeds, per method
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        for method in METHODS:
+            curves = [r["tail_cost"] for r in srows if r["method"] == method and r["tail_cost"]]
+            if not curves:
+                continue
+            n = min(len(c) for c in curves)
+            mean = np.mean([c[:n] for c in curves], axis=0)
+            ax.plot(np.arange(1, n + 1), mean, "-o", ms=3, label=f"{method} ({len(curves)})")
+        ax.set(xlabel="trial", ylabel=f"mean cost, last {setup.tail_steps} steps",
+               title=f"{system}: mean over seeds", ylim=(-0.05, 1.05))
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        path = results / f"fig3_{system}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        made.append(path.name)
+    return made
+
+
+def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, results: Path) -> str:
+    rel = results.name if results.parent == MARKDOWN.parent else str(results)
+    lines = ["# Reproduction of the AEPILCO paper", "",
+             f"Generated by `python -m paper_repro.report` from the run folders (variant "
+             f"`{variant}`). Definitions are in `paper_repro/report.py`'s docstring; the "
+             "settings and their sources in `paper_repro/configs.py`. Sign convention: "
+             "`aepilco-*` rewards entropy (J = sum E[c] - alpha sum ln|Sigma|); "
+             "`*-literal` is Eq. 12 as printed (+ alpha sum ln|Sigma|).", "",
+             "## Which runs are complete", "",
+             "| system | method | complete runs | unfinished runs (trials done / budget) |",
+             "|---|---|---|---|"]
+    for system in SYSTEMS:
+        for method in METHODS:
+            m = [r for r in rows if r["system"] == system and r["method"] == method]
+            if not m:
+                continue
+            done = [r for r in m if r["complete"]]
+            part = [f"seed {r['seed']}: {r['trials_done']}/{r['budget']}" for r in m
+                    if not r["complete"]]
+            lines.append(f"| {system} | {method} | {len(done)} | {', '.join(part) or '-'} |")
+    lines += ["", "## Table 7 analog: trials to success", "",
+              "median [IQR] over seeds, failures counted as budget + 1; 'paper' is the "
+              "paper's single run.", "",
+              "| system | method | runs | success rate | trials to success | paper |",
+              "|---|---|---|---|---|---|"]
+    for system, s in t.items():
+        for method, r in s["methods"].items():
+            paper = s["paper_trials"].get(method, "")
+            lines.append(f"| {system} | {method} | {r['runs']} | {r['success_rate']:.0%} | "
+                         f"{r['trials_to_success']} | {paper} |")
+    lines += ["", "## Table 6 analog: distance of predicted and real cost at the convergent "
+              "trial", "", "| system | method | distance median [IQR] | paper |",
+              "|---|---|---|---|"]
+    for system, s in t.items():
+        for method, r in s["methods"].items():
+            key = "pilco" if method == "pilco" else "aepilco"
+            lines.append(f"| {system} | {method} | {r['distance']} | "
+                         f"{s['paper_distance'].get(key, '')} |")
+    lines += ["", "## Table 8 analog: wall time on this machine (2 cores)", "",
+              "| system | method | total to success (s, median) | per trial (s, median) | "
+              "paper total / per trial |", "|---|---|---|---|---|"]
+    for system, s in t.items():
+        for method, r in s["methods"].items():
+            key = "pilco" if method == "pilco" else "aepilco"
+            pt = s["paper_time"].get(key)
+            paper = f"{pt[0]} / {pt[1]}" if pt else ""
+            lines.append(f"| {system} | {method} | {r['time_total_s']} | "
+                         f"{r['time_per_trial_s']} | {paper} |")
+    lines += ["", "## Paired comparison and verdict", ""]
+    for system, s in t.items():
+        lines.append(f"- **{system}**: {verdict(system, s)}.")
+    if figs:
+        lines += ["", "## Figures", ""] + [f"![{f}]({rel}/{f})" for f in figs]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m paper_repro.report")
+    ap.add_argument("--runs", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--variant", default="paper", help="paper, reference or quick")
+    ap.add_argument("--results", type=Path, default=RESULTS)
+    ap.add_argument("--markdown", type=Path, default=MARKDOWN)
+    a = ap.parse_args(argv)
+    rows = collect(a.runs / a.variant)
+    if not rows:
+        ap.error(f"no finished trials under {a.runs / a.variant}")
+    a.results.mkdir(parents=True, exist_ok=True)
+    t = tables(rows)
+    with open(a.results / "runs.csv", "w", newline="") as f:
+        keys = ["system", "method", "seed", "budget", "trials_done", "complete",
+                "trials_to_success", "stayed_solved", "distance", "time_total", "time_per_trial"]
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    (a.results / "summary.json").write_text(json.dumps(
+        {"variant": a.variant, "tables": t, "tail_cost": {
+            f"{r['system']}/{r['method']}/seed{r['seed']}": r["tail_cost"] for r in rows}},
+        indent=1, default=lambda o: None if isinstance(o, float) and math.isnan(o) else o))
+    figs = figures(rows, a.results)
+    a.markdown.write_text(markdown(t, rows, figs, a.variant, a.results))
+    print(f"{len(rows)} runs -> {a.results}, {a.markdown}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

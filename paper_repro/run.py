@@ -1,0 +1,119 @@
+"""Run the reproduction grid: systems x methods x seeds, one learner run (run folder) each.
+
+    python -m paper_repro.run [--systems S ...] [--methods M ...] [--seeds N] [--variant V]
+                              [--quick] [--workers K] [--scheduler tcp://HOST:PORT] [--out DIR]
+
+Seeds are shared across methods, so comparisons are paired. Finished runs are skipped and
+unfinished ones resume (each run folder is resumable). Runs go to local processes by default
+(--workers) or, unchanged, to a Dask distributed cluster (--scheduler).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from aepilco_sym.runner import run_task
+
+from .configs import METHODS, SYSTEMS, VARIANTS, make_config
+
+DEFAULT_OUT = Path(__file__).parent / "runs"
+
+
+@dataclass(frozen=True)
+class Task:
+    system: str
+    method: str
+    seed: int
+    variant: str
+    quick: bool
+    out: Path
+
+    def config(self):
+        return make_config(self.system, self.method, self.seed, variant=self.variant,
+                           quick=self.quick)
+
+    def finished_trials(self) -> int:
+        path = self.out / "trials.jsonl"
+        if not path.exists():
+            return -1
+        lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
+        return json.loads(lines[-1])["trial"] if lines else -1
+
+    def done(self) -> bool:
+        return self.finished_trials() >= self.config().trials
+
+
+def make_tasks(systems, methods, seeds, variant="paper", quick=False, out=DEFAULT_OUT):
+    root = Path(out) / ("quick" if quick else variant)
+    return [Task(s, m, k, variant, quick, root / s / m / f"seed{k}")
+            for s in systems for m in methods for k in seeds]
+
+
+def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
+    """Run the unfinished tasks; ``client`` (a dask.distributed Client) sends them to a
+    cluster, else a local process pool with ``workers`` processes. Returns task summaries."""
+    todo = [t for t in tasks if not t.done()]
+    log(f"{len(tasks)} runs, {len(tasks) - len(todo)} already finished, {len(todo)} to run")
+    if not todo:
+        return []
+    results, t0 = [], time.perf_counter()
+
+    def report(i, res):
+        el = time.perf_counter() - t0
+        eta = el / i * (len(todo) - i)
+        log(f"[{i}/{len(todo)}] {res['out']}: trials to success {res['trials_to_success']} "
+            f"| elapsed {el / 60:.1f} min, remaining about {eta / 60:.1f} min")
+
+    args = [(t.config().to_dict(), str(t.out)) for t in todo]
+    if client is not None:
+        from distributed import as_completed as dask_completed
+
+        futures = [client.submit(run_task, c, o, pure=False) for c, o in args]
+        for i, fut in enumerate(dask_completed(futures), 1):
+            results.append(fut.result())
+            report(i, results[-1])
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = [pool.submit(run_task, c, o) for c, o in args]
+            for i, fut in enumerate(as_completed(futures), 1):
+                results.append(fut.result())
+                report(i, results[-1])
+    return results
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m paper_repro.run", description=__doc__)
+    ap.add_argument("--systems", nargs="+", default=list(SYSTEMS), choices=list(SYSTEMS))
+    ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    ap.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    ap.add_argument("--variant", choices=VARIANTS, default="paper")
+    ap.add_argument("--quick", action="store_true", help="2 seeds, 2 trials, tiny budgets")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://...")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    a = ap.parse_args(argv)
+    if a.seeds < 1 or a.workers < 1:
+        ap.error("--seeds and --workers must be >= 1")
+    seeds = range(2 if a.quick else a.seeds)
+    tasks = make_tasks(a.systems, a.methods, seeds, a.variant, a.quick, a.out)
+    client = None
+    if a.scheduler:
+        from distributed import Client
+
+        client = Client(a.scheduler)
+    try:
+        run_grid(tasks, workers=a.workers, client=client)
+    except KeyboardInterrupt:
+        print("interrupted; finished trials are saved, rerun to continue", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
