@@ -51,8 +51,9 @@ class Task:
 
 def make_tasks(systems, methods, seeds, variant="paper", quick=False, out=DEFAULT_OUT):
     root = Path(out) / ("quick" if quick else variant)
+    # seed-major order: a grid cut short still holds complete paired sets of methods
     return [Task(s, m, k, variant, quick, root / s / m / f"seed{k}")
-            for s in systems for m in methods for k in seeds]
+            for s in systems for k in seeds for m in methods]
 
 
 def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
