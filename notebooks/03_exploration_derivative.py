@@ -1,0 +1,117 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 3. The derivative of the exploration term
+#
+# The paper differentiates the exploration term by hand (Eqs 13-17):
+#
+#     d ln|Sigma_t| / d theta = (1 / |Sigma_t|) d|Sigma_t| / d theta                (13-14)
+#     d|Sigma_t| / d theta    = sum_ij (|Sigma_t| Sigma_t^-1)_ji dSigma_t,ij / d theta (15-16)
+#
+# i.e. d ln|Sigma| = tr(Sigma^-1 dSigma), with dSigma_t/dtheta the chain of Eq. 17 through
+# the policy and the moment matching of every earlier step. Here three routes to the same
+# number are compared over several theta:
+#
+# * **AD**: CasADi's reverse mode of sum_t ln|Sigma_t| (the Cholesky log-determinant),
+# * **closed form**: Eqs 13-16 on the exact Jacobian dSigma_t/dtheta
+#   (`aepilco_sym.exploration.exploration_gradient_closed_form`),
+# * **finite differences**: central differences of sum_t ln|Sigma_t|.
+
+# %%
+import time
+
+import casadi as ca
+import numpy as np
+from _common import QUICK, table
+
+import aepilco_sym as ae
+from aepilco_sym.exploration import exploration_gradient_closed_form
+from aepilco_sym.synthetic import cartpole_gp_data
+
+t_start = time.perf_counter()
+rng = np.random.default_rng(0)
+N, nc, H, n_theta = (25, 5, 6, 3) if QUICK else (100, 20, 20, 6)
+X, Y, hyp = cartpole_gp_data(rng, N, angle_range=4.0)
+obj = ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=nc, H=H, kernel="graph",
+                        seed=0)
+print(f"cart pole, N = {N}, {nc} centres, H = {H}: {obj.n_params} parameters")
+
+# %% [markdown]
+# AD of sum_t ln|Sigma_t|: the objective's breakdown as a symbolic function of theta.
+
+# %%
+theta_sym = ca.MX.sym("theta", obj.n_params)
+LD = obj.functions.breakdown(theta_sym, *obj.data_args())[3]
+ld_fun = ca.Function("sum_logdet", [theta_sym], [ca.sum1(LD), ca.gradient(ca.sum1(LD),
+                                                                          theta_sym)])
+
+
+def sum_logdet(th):
+    return float(ld_fun(th)[0])
+
+
+def fd_gradient(th, h=1e-6):
+    g = np.empty_like(th)
+    for i in range(len(th)):
+        e = np.zeros_like(th)
+        e[i] = h
+        g[i] = (sum_logdet(th + e) - sum_logdet(th - e)) / (2 * h)
+    return g
+
+
+def rel(a, b):
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+# %% [markdown]
+# Several parameter vectors: the initial policy and random perturbations of it (larger
+# perturbations make the predicted covariances less isotropic).
+
+# %%
+rows = []
+theta0 = obj.initial_params()
+for k in range(n_theta):
+    th = theta0 + (0.3 * k) * rng.standard_normal(theta0.shape)
+    g_ad = np.array(ld_fun(th)[1]).ravel()
+    g_cf = exploration_gradient_closed_form(obj, th).sum(0)
+    g_fd = fd_gradient(th)
+    rows.append([k, sum_logdet(th), float(np.linalg.norm(g_ad)), rel(g_cf, g_ad),
+                 rel(g_fd, g_ad), rel(g_fd, g_cf)])
+    # live checks: the closed form is exact, finite differences to their truncation error
+    assert rel(g_cf, g_ad) < 1e-8, rows[-1]
+    assert rel(g_fd, g_ad) < 1e-5, rows[-1]
+table(["theta", "sum ln|S|", "|grad|", "cf vs AD", "FD vs AD", "FD vs cf"], rows)
+
+# %% [markdown]
+# Per step: the closed form's rows are d ln|Sigma_t|/dtheta for each t, and their sum is the
+# gradient of the exploration term. The first step depends on theta only through the first
+# action, later steps through the whole chain of Eq. 17.
+
+# %%
+rows_t = exploration_gradient_closed_form(obj, theta0)
+print("|d ln|Sigma_t| / d theta| per step:", np.round(np.linalg.norm(rows_t, axis=1), 4))
+assert rows_t.shape == (H, obj.n_params) and np.all(np.isfinite(rows_t))
+# a per-step check by AD as well (step t = H)
+g_last = ca.Function("g_last", [theta_sym], [ca.gradient(LD[H - 1], theta_sym)])(theta0)
+assert rel(rows_t[-1], np.array(g_last).ravel()) < 1e-8
+
+# %% [markdown]
+# **Reading.** AD and the paper's closed form agree to round-off (1e-12 or so): Eqs 13-16 are
+# correct and add nothing AD does not already give, while costing a full Jacobian
+# dSigma/dtheta (D0^2 H rows) instead of one reverse sweep. Finite differences agree to their
+# truncation and cancellation error (h = 1e-6; larger near the clustered initial centres,
+# where the gradient is large and ill-conditioned).
+
+# %%
+print(f"notebook 3 done in {time.perf_counter() - t_start:.1f} s")

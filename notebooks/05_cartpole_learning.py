@@ -1,0 +1,123 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 5. Learning the cart-pole swing-up
+#
+# The loop of paper Algorithm 1 through `aepilco_sym.learner.learn`: one random rollout, then
+# per trial train the GP on all data, optimise the RBF policy on J (here AEPILCO with the
+# paper's alpha = 0.3 for the cart pole), run it on the true plant (CVODES, observation noise
+# std 0.01) and add the data. `learn` is a generator of `TrialRecord`s; it neither prints nor
+# writes, so this notebook does both. Quick mode: 2 trials, few iterations, few centres (the
+# policy will not swing up; the full run takes several minutes per trial).
+
+# %%
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import QUICK, figure_dir, table
+
+from aepilco_sym import ckernel, codegen, runio
+from aepilco_sym.learner import LearnerConfig, learn, trials_to_success
+from aepilco_sym.plots import plot_cost, plot_learning_curve, plot_states
+from aepilco_sym.problems import get_problem
+
+t_start = time.perf_counter()
+p = get_problem("cartpole")
+if QUICK:
+    config = LearnerConfig(problem="cartpole", method="aepilco", trials=2, max_iter=5,
+                           n_centres=5, gp_max_iter=20, seed=0)
+else:
+    config = LearnerConfig(problem="cartpole", method="aepilco", trials=6, max_iter=60,
+                           seed=0)
+print(config)
+
+# %% [markdown]
+# ## Run the loop
+# Each record is saved to a run folder exactly as `aepilco run` does (config.json,
+# trials.jsonl, trial_NNN.npz), so the policy can be exported to C at the end.
+
+# %%
+out = Path(tempfile.mkdtemp(prefix="aepilco_nb5_")) / "run"
+runio.open_run(out, config)
+records = []
+for rec in learn(config):
+    runio.save_trial(out, rec)
+    records.append(rec)
+    if rec.trial == 0:
+        print(f"random rollout: real sum c = {rec.real_cost.sum():.2f}")
+        continue
+    print(f"trial {rec.trial}: N = {rec.n_train}, alpha = {rec.alpha}, J {rec.J0:.3f} -> "
+          f"{rec.J:.3f} ({rec.opt_iters} iterations, {rec.t_opt:.1f} s), predicted sum E[c] "
+          f"{rec.pred_cost.sum():.2f}, real sum c {rec.real_cost.sum():.2f}, "
+          f"{'solved' if rec.success else 'not solved'}")
+
+# %% [markdown]
+# ## Live checks on the records
+
+# %%
+ctrl = [r for r in records if r.trial > 0]
+assert [r.trial for r in records] == list(range(config.trials + 1))
+for r in ctrl:
+    assert r.n_train == sum(len(x.u) for q in records if q.trial < r.trial for x in q.rollouts)
+    assert r.J <= r.J0 + 1e-12  # the optimiser returns the best point seen
+    assert r.pred_cost.shape == r.real_cost.shape == (p.horizon,)
+    assert np.all((r.pred_cost >= -1e-9) & (r.pred_cost <= 1 + 1e-9))  # E[c] of c in [0, 1]
+    assert np.all(r.pred_cost_std >= 0) and np.all(np.isfinite(r.theta))
+    assert r.alpha == config.alpha_at(r.trial) == 0.3
+# the saved run folder reads back the same records
+back = runio.load_trials(out)
+assert [b.trial for b in back] == [r.trial for r in records]
+assert np.array_equal(back[-1].theta, records[-1].theta)
+first, stayed = trials_to_success(records)
+table(["trial", "N", "J", "pred sum c", "real sum c", "solved"],
+      [[r.trial, r.n_train, r.J, float(r.pred_cost.sum()), float(r.real_cost.sum()),
+        r.success] for r in ctrl])
+print(f"trials to success: {first} (stayed solved: {stayed})")
+
+# %% [markdown]
+# ## Figures: predicted vs real cost (with the +-2 std band), the states, the learning curve
+
+# %%
+fig_dir = figure_dir()
+last = records[-1]
+plot_cost(last, p, fig_dir / "05_cost.png")
+plot_states(last, p, fig_dir / "05_states.png")
+plot_learning_curve(records, p, fig_dir / "05_learning_curve.png")
+for name in ("05_cost.png", "05_states.png", "05_learning_curve.png"):
+    assert (fig_dir / name).stat().st_size > 0
+print(f"figures in {fig_dir}")
+
+# %% [markdown]
+# ## The learned policy as C
+# `aepilco codegen policy RUN_DIR --compile` does the same from the shell.
+
+# %%
+if ckernel.compiler() is not None:
+    c_file, h_file = codegen.generate_policy(out)
+    so = codegen.compile_c(c_file)
+    prob, pol, theta, k = codegen.load_run_policy(out)
+    assert k == last.trial and np.array_equal(theta, last.theta)
+    err = codegen.check_policy(so, "aepilco_policy", prob, pol, theta)
+    print(f"{c_file}: trial {k}, C vs Python policy {err:.1e} (in rounding units)")
+    assert err < 1e-12
+    # the C policy drives the same action as the learner's closed loop at the final state
+    x = last.rollouts[-1].x_obs[-1]
+    u_py = pol.evaluate(theta, p.augment(x)[list(p.policy_idx)])[0]
+    u_c = codegen.CPolicy(so, "aepilco_policy", p.n_state, p.n_actions)(x)
+    assert np.allclose(u_c, u_py, rtol=0, atol=1e-9)
+
+# %%
+print(f"notebook 5 done in {time.perf_counter() - t_start:.1f} s")
