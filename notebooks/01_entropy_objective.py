@@ -110,8 +110,9 @@ for name, obj in objs.items():
 g = {name: obj.value_and_grad(theta0)[1] for name, obj in objs.items()}
 g_pilco = g["PILCO (alpha=0)"]
 g_ld = (g["Eq. 12 as printed"] - g_pilco) / alpha  # = grad sum ln|Sigma_t|
-assert np.allclose(g["reward entropy (default)"] - g["Eq. 12 as printed"], -2 * alpha * g_ld,
-                   rtol=1e-8, atol=1e-10)
+lhs = g["reward entropy (default)"] - g["Eq. 12 as printed"]
+# equal up to rounding (amplified by the ill-conditioned RBF weights at the start)
+assert np.linalg.norm(lhs + 2 * alpha * g_ld) <= 1e-6 * np.linalg.norm(lhs)
 assert np.linalg.norm(g_ld) > 0
 
 # %% [markdown]

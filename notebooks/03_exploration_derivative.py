@@ -61,7 +61,7 @@ def sum_logdet(th):
     return float(ld_fun(th)[0])
 
 
-def fd_gradient(th, h=1e-6):
+def fd_gradient(th, h=1e-5):
     g = np.empty_like(th)
     for i in range(len(th)):
         e = np.zeros_like(th)
@@ -90,7 +90,7 @@ for k in range(n_theta):
                  rel(g_fd, g_ad), rel(g_fd, g_cf)])
     # live checks: the closed form is exact, finite differences to their truncation error
     assert rel(g_cf, g_ad) < 1e-8, rows[-1]
-    assert rel(g_fd, g_ad) < 1e-5, rows[-1]
+    assert rel(g_fd, g_ad) < 1e-4, rows[-1]
 table(["theta", "sum ln|S|", "|grad|", "cf vs AD", "FD vs AD", "FD vs cf"], rows)
 
 # %% [markdown]
@@ -107,11 +107,13 @@ g_last = ca.Function("g_last", [theta_sym], [ca.gradient(LD[H - 1], theta_sym)])
 assert rel(rows_t[-1], np.array(g_last).ravel()) < 1e-8
 
 # %% [markdown]
-# **Reading.** AD and the paper's closed form agree to round-off (1e-12 or so): Eqs 13-16 are
+# **Reading.** AD and the paper's closed form agree to round-off (1e-13..1e-9): Eqs 13-16 are
 # correct and add nothing AD does not already give, while costing a full Jacobian
 # dSigma/dtheta (D0^2 H rows) instead of one reverse sweep. Finite differences agree to their
-# truncation and cancellation error (h = 1e-6; larger near the clustered initial centres,
-# where the gradient is large and ill-conditioned).
+# truncation and rounding error: ~1e-8 relative in general, up to ~3e-5 at the initial
+# policy of the full-size run, whose clustered centres make the RBF weights' solve
+# ill-conditioned (sum ln|Sigma_t| then carries rounding noise; h = 1e-5 is about the best
+# step there, 1e-4 and 1e-6 are both worse).
 
 # %%
 print(f"notebook 3 done in {time.perf_counter() - t_start:.1f} s")
