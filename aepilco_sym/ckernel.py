@@ -198,22 +198,31 @@ def kernel_source(N: int, D: int, with_trace: bool, name: str) -> str:
     return _TEMPLATE.format(N=N, D=D, TR=int(with_trace), NAME=name)
 
 
+#: Bumped whenever the way a kernel is built changes, so cached .so files are rebuilt.
+BUILD_RECIPE = "2: compile with flags, link plain"
+
+
 def _build(base: str, src: str, flags: tuple[str, ...]) -> ca.Function:
     """Compile ``src`` (exporting ``base`` and ``adj1_<base>``) into the cache; load it."""
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC); use kernel='graph' instead")
-    digest = hashlib.sha1((src + " ".join(flags) + cc + _cpu_tag()).encode()).hexdigest()[:12]
+    recipe = f"{BUILD_RECIPE}|{src}|{' '.join(flags)}|{cc}|{_cpu_tag()}"
+    digest = hashlib.sha1(recipe.encode()).hexdigest()[:12]
     so = cache_dir() / f"{base}_{digest}.so"
     if not so.exists():
         with tempfile.TemporaryDirectory() as tmp:
             c_file = Path(tmp) / f"{base}.c"
             c_file.write_text(src)
-            out = Path(tmp) / so.name
-            proc = subprocess.run([cc, *flags, str(c_file), "-o", str(out), "-lm"],
-                                  capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError(f"compiling {c_file.name} failed:\n{proc.stderr}")
+            out, obj = Path(tmp) / so.name, Path(tmp) / f"{base}.o"
+            # compile with the flags, link without them: linking with -ffast-math adds
+            # crtfastmath.o, whose constructor turns on flush-to-zero for the whole process
+            cflags = [f for f in flags if f != "-shared"]
+            for cmd in ([cc, *cflags, "-c", str(c_file), "-o", str(obj)],
+                        [cc, "-shared", str(obj), "-o", str(out), "-lm"]):
+                proc = subprocess.run(cmd, capture_output=True, text=True)
+                if proc.returncode != 0:
+                    raise RuntimeError(f"building {c_file.name} failed:\n{proc.stderr}")
             os.replace(out, so)  # atomic: concurrent processes never load a partial file
     return ca.external(base, str(so))
 

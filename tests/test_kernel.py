@@ -37,3 +37,13 @@ def test_compiled_kernel_matches_graph(with_trace, wrt_all):
     (J0, g0), (J1, g1) = res
     assert abs(J1 - J0) <= 1e-12 * abs(J0)
     assert rel_err(g1, g0) < 1e-12
+
+
+def test_loading_compiled_kernels_keeps_denormals():
+    """Loading a kernel must not switch the process to flush-to-zero (crtfastmath.o)."""
+    from aepilco_sym.ckernel import gp_block_compiled
+
+    gp_block_compiled(7, 2, 2, True)
+    qkernel_compiled(7, 2, True)
+    tiny = np.array([1e-310])
+    assert (tiny * 1.0)[0] == 1e-310 and (tiny / 3)[0] > 0
