@@ -57,6 +57,7 @@ class Objective:
     theta0: np.ndarray
     m0: np.ndarray
     S0: np.ndarray
+    literal_sign: bool = False
     _data: list = field(default_factory=list, repr=False)
 
     def __post_init__(self):
@@ -140,4 +141,4 @@ def make_objective(problem, X, Y, *, alpha: float = 0.0, seed: int = 0, log_hyp=
     rng = np.random.default_rng(seed)
     theta0 = policy.initial_params(rng, sample_centres(prob, int(nc), rng),
                                    default_log_lengthscales(prob))
-    return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0)
+    return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign))

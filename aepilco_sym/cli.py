@@ -7,6 +7,7 @@ prints a message and exits with code 2 before anything is written.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -67,8 +68,13 @@ def build_parser() -> argparse.ArgumentParser:
                      "continues after the last finished trial")
     run.add_argument("--resume", type=Path, default=None, metavar="DIR",
                      help="continue the run in DIR with its own settings (--trials may extend)")
+    run.add_argument("--compiled", action="store_true",
+                     help="optimise with the code-generated objective (compiled once per shape)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     sub.add_parser("list", help="list the systems and their key settings")
+    from . import codegen
+
+    codegen.add_parser(sub)
     return ap
 
 
@@ -81,7 +87,8 @@ def _config_from_args(a, ap) -> LearnerConfig:
         return LearnerConfig(problem=a.system, method=a.method, alpha=a.alpha,
                              alpha_decay=a.alpha_decay, literal_sign=a.literal_sign,
                              trials=a.trials, seed=a.seed, optimizer=a.optimizer,
-                             max_iter=a.max_iter, n_centres=a.n_centres, kernel=a.kernel)
+                             max_iter=a.max_iter, n_centres=a.n_centres, kernel=a.kernel,
+                             compiled=a.compiled)
     except ValueError as exc:
         ap.error(str(exc))
 
@@ -123,7 +130,8 @@ def cmd_run(a, ap) -> int:
         if old["problem"] != a.system:
             ap.error(f"--resume {a.resume} holds a {old['problem']} run, not {a.system}")
         old["trials"] = max(old["trials"], a.trials)
-        config, out = LearnerConfig(**old), a.resume
+        known = {f.name for f in dataclasses.fields(LearnerConfig)}
+        config, out = LearnerConfig(**{k: v for k, v in old.items() if k in known}), a.resume
     else:
         config = _config_from_args(a, ap)
         out = a.out or Path("runs") / f"{a.system}-{a.method}-seed{a.seed}"
@@ -179,6 +187,10 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.command == "list":
         return cmd_list()
+    if a.command == "codegen":
+        from . import codegen
+
+        return codegen.run(a)
     if a.system not in PROBLEMS:
         ap.error(f"unknown system {a.system!r}; known systems: {', '.join(PROBLEMS)}")
     return cmd_run(a, ap)

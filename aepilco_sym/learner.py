@@ -80,6 +80,9 @@ class LearnerConfig:
     """RBF centres; None = the problem's setting."""
     kernel: str = "auto"
     """Q kernel: 'auto', 'compiled' or 'graph'."""
+    compiled: bool = False
+    """Optimise with the code-generated objective (codegen.CompiledObjective, compiled once
+    per shape and cached); same numbers, self-contained C."""
     gp_max_iter: int = 300
     """GP hyperparameter optimiser iterations (full GP)."""
     fitc_max_iter: int = 100
@@ -217,6 +220,10 @@ def learn(config: LearnerConfig, history: Sequence[TrialRecord] = (),
         obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
                              n_centres=config.n_centres, literal_sign=config.literal_sign,
                              kernel=config.kernel)
+        if config.compiled:
+            from .codegen import CompiledObjective
+
+            obj = CompiledObjective(obj)
         theta0 = obj.initial_params() if theta is None else theta
         cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
         res = optimize_policy(obj, theta0, method=config.optimizer, max_iter=config.max_iter,

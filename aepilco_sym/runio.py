@@ -6,6 +6,7 @@ a trial counts as finished once its line is in trials.jsonl (written after its .
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -69,6 +70,9 @@ def open_run(out: Path, config: LearnerConfig) -> list[TrialRecord]:
         except (ValueError, KeyError) as exc:
             raise RunFolderError(f"{cfg_path} is not a config written by aepilco") from exc
         new = config.to_dict()
+        # settings added after the folder was written take their defaults
+        defaults = {f.name: f.default for f in dataclasses.fields(LearnerConfig)}
+        old = {k: old.get(k, defaults.get(k)) for k in set(old) | set(new)}
         diff = sorted(k for k in set(old) | set(new) if k != "trials" and old.get(k) != new.get(k))
         if diff:
             what = ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in diff)

@@ -173,3 +173,17 @@ def test_body_points_tip_matches_cost_geometry(name):
     up = body_points(p, target)
     down = body_points(p, p.m0)
     assert up[-1, 1] > 0 > down[-1, 1]
+
+
+def test_compiled_objective_in_the_loop_and_policy_codegen(tmp_path):
+    """--compiled gives the same trial as the in-process objective; codegen policy builds."""
+    out_c, out_p = tmp_path / "c", tmp_path / "p"
+    assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--compiled", "--no-plots",
+                    "--out", str(out_c)]) == 0
+    assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--no-plots",
+                    "--out", str(out_p)]) == 0
+    rc, rp = runio.load_trials(out_c)[-1], runio.load_trials(out_p)[-1]
+    assert np.allclose(rc.theta, rp.theta, rtol=1e-6, atol=1e-9)
+    assert abs(rc.J - rp.J) < 1e-8 * abs(rp.J)
+    assert run_cli(["codegen", "policy", str(out_p), "--compile"]) == 0
+    assert list((out_p / "codegen").glob("*.c"))
