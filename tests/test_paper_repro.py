@@ -38,13 +38,14 @@ def test_quick_grid_on_dask_then_local_skip_and_report(tmp_path):
     results, md = tmp_path / "results", tmp_path / "REPRO.md"
     assert report.main(["--runs", str(tmp_path), "--variant", "quick", "--results",
                         str(results), "--markdown", str(md)]) == 0
-    with open(results / "runs.csv") as f:
+    with open(results / "quick" / "runs.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 4 and {r["method"] for r in rows} == {"pilco", "aepilco-fixed"}
-    summary = json.loads((results / "summary.json").read_text())
+    summary = json.loads((results / "quick" / "summary.json").read_text())
     assert "cartpole" in summary["tables"]
     text = md.read_text()
     for heading in ("Table 7 analog", "Table 6 analog", "Table 8 analog", "verdict"):
         assert heading in text
-    assert (results / "fig3_cartpole.png").exists()
+    assert (results / "quick" / "fig3_cartpole.png").exists()
+    assert "](results/quick/fig3_cartpole.png)" in text  # relative link from the markdown
     assert set(METHODS) >= {r["method"] for r in rows}
