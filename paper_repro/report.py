@@ -78,13 +78,13 @@ def _censored(rows):
                      else r["budget"] + 1 for r in rows], float)
 
 
-def _med_iqr(x: np.ndarray, budget: int) -> str:
+def _med_iqr(x: np.ndarray, budget: int, fmt: str = "g") -> str:
     if len(x) == 0:
         return "-"
     q1, med, q3 = np.percentile(x, [25, 50, 75])
 
     def f(v):
-        return f"> {budget}" if v > budget else f"{v:g}"
+        return f"> {budget}" if v > budget else format(v, fmt)
 
     return f"{f(med)} [{f(q1)}, {f(q3)}]"
 
@@ -111,7 +111,7 @@ def tables(rows: list[dict]) -> dict:
                 "runs": len(m), "budget": budget,
                 "success_rate": float(np.mean([r["trials_to_success"] is not None for r in m])),
                 "trials_to_success": _med_iqr(tts, budget),
-                "distance": _med_iqr(np.array(dist), 10**9) if dist else "-",
+                "distance": _med_iqr(np.array(dist), 10**9, ".3f") if dist else "-",
                 "time_total_s": f"{np.median(tot):.0f}" if tot else "-",
                 "time_per_trial_s": f"{np.median([r['time_per_trial'] for r in m]):.1f}",
                 "seeds": sorted(r["seed"] for r in m),
@@ -245,7 +245,8 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
               "|---|---|---|---|---|---|"]
     for system, s in t.items():
         for method, r in s["methods"].items():
-            paper = s["paper_trials"].get(method, "")
+            # the paper's sign is ambiguous: its numbers stand beside both readings
+            paper = s["paper_trials"].get(method.replace("-literal", ""), "")
             lines.append(f"| {system} | {method} | {r['runs']} | {r['success_rate']:.0%} | "
                          f"{r['trials_to_success']} | {paper} |")
     lines += ["", "### Table 6 analog: distance of predicted and real cost at the convergent "
