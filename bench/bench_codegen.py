@@ -32,16 +32,6 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 FLAG_SETS = (("-O1",), ("-O1", "-ffast-math"), ("-O3",), ("-O3", "-ffast-math"))
 
 
-def _best(f, repeat):
-    f()
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t)
-    return min(ts)
-
-
 def _rel(a, b):
     import numpy as np
 
@@ -57,6 +47,7 @@ def bench_N(N: int, repeat: int, out) -> None:
     import aepilco_sym as ae
     from aepilco_sym import codegen
     from aepilco_sym.synthetic import cartpole_gp_data
+    from aepilco_sym.timing import best_time
 
     threadpool_limits(1)
     rng = np.random.default_rng(0)
@@ -66,7 +57,7 @@ def bench_N(N: int, repeat: int, out) -> None:
     _, g_ref = ref.value_and_grad(theta)
     data = ref.data_args()
     rows = []
-    t_ref = _best(lambda: ref.value_and_grad(theta), repeat)
+    t_ref = best_time(lambda: ref.value_and_grad(theta), repeat)
     kname = "compiled" if ae.api.ckernel.compiler() else "graph"
     rows.append((f"in-process default (inline, {kname} kernel)", float("nan"), float("nan"),
                  t_ref, 0.0, 0.0, 0.0))
@@ -74,7 +65,7 @@ def bench_N(N: int, repeat: int, out) -> None:
         obj = ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=100,
                                 kernel=inproc_kernel, horizon_mode="call")
         J0, g0 = obj.value_and_grad(theta)
-        t0 = _best(lambda obj=obj: obj.value_and_grad(theta), repeat)
+        t0 = best_time(lambda obj=obj: obj.value_and_grad(theta), repeat)
         rows.append((f"in-process {kernel} (call)", float("nan"), float("nan"), t0, 0.0, 0.0,
                      _rel(g0, g_ref)))
         t = time.perf_counter()
@@ -91,7 +82,7 @@ def bench_N(N: int, repeat: int, out) -> None:
                 def call(F=F):
                     return F(theta, *data)
 
-                tJ = _best(call, repeat)
+                tJ = best_time(call, repeat)
                 J, g = call()
                 rows.append((f"C {kernel} {' '.join(flags)}", t_gen, t_cc, tJ,
                              abs(float(J) - J0) / abs(J0), _rel(np.array(g), g0),

@@ -23,16 +23,6 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
 
 
-def _best(f, repeat):
-    f()  # warm-up (kernel compilation, first-call allocations)
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t)
-    return min(ts)
-
-
 def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
     import resource
 
@@ -44,6 +34,7 @@ def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
     from aepilco_sym.gp import GaussianProcess
     from aepilco_sym.problems import get_problem
     from aepilco_sym.synthetic import cartpole_gp_data
+    from aepilco_sym.timing import best_time
 
     threadpool_limits(1)
     rng = np.random.default_rng(0)
@@ -60,15 +51,15 @@ def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
     obj = ae.make_objective(p, None, None, gp=gp, n_centres=100, kernel=kernel)
     build = time.perf_counter() - t
     theta = obj.initial_params()
-    t_J = _best(lambda: obj.value(theta), repeat)
-    t_JG = _best(lambda: obj.value_and_grad(theta), repeat)
+    t_J = best_time(lambda: obj.value(theta), repeat)
+    t_JG = best_time(lambda: obj.value_and_grad(theta), repeat)
     gpd = {"X": gp.X, "beta": gp.beta, "iK": gp.iK, "hyp": gp.hyp}
-    t_np = _best(lambda: numpy_ref.rollout_cost(theta, p, gpd, H=40, n_centres=100),
+    t_np = best_time(lambda: numpy_ref.rollout_cost(theta, p, gpd, H=40, n_centres=100),
                  max(1, repeat // 2))
     n = gp.N
     buf = np.random.default_rng(1).standard_normal(10 * n * n)  # E(E+1)/2 = 10 pairs
     out = np.empty_like(buf)
-    t_exp = 40 * _best(lambda: np.exp(buf, out=out), repeat)
+    t_exp = 40 * best_time(lambda: np.exp(buf, out=out), repeat)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"N": N, "M": sparse_M, "kernel": kernel, "build_s": build, "J_s": t_J,
             "JG_s": t_JG, "numpy_J_s": t_np, "exp_floor_s": t_exp, "peak_rss_MB": rss}

@@ -40,6 +40,7 @@ from aepilco_sym import ckernel, codegen
 from aepilco_sym.policy import RBFPolicy
 from aepilco_sym.problems import get_problem
 from aepilco_sym.synthetic import cartpole_gp_data
+from aepilco_sym.timing import best_time
 
 assert ckernel.compiler() is not None, "this notebook needs a C compiler (set CC)"
 t_start = time.perf_counter()
@@ -126,26 +127,15 @@ print(f"cached library: {co.library}")
 # objective inlines the horizon and uses the compiled kernel). See bench/bench_codegen.py
 # for the full table at N = 200 and 400 with -O1/-O3 and -ffast-math.
 
-
 # %%
-def best(f, r=3):
-    f()
-    ts = []
-    for _ in range(r):
-        t = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t)
-    return min(ts)
-
-
 th = obj.initial_params()
 default = ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=nc, H=H, alpha=0.3)
-times = [["in-process default", 1e3 * best(lambda: default.value_and_grad(th))]]
+times = [["in-process default", 1e3 * best_time(lambda: default.value_and_grad(th))]]
 for kernel, F in loaded.items():
     o = inproc[kernel]
     d = o.data_args()
-    times.append([f"in-process {kernel}", 1e3 * best(lambda o=o: o.value_and_grad(th))])
-    times.append([f"C {kernel}", 1e3 * best(lambda F=F, d=d: F(th, *d))])
+    times.append([f"in-process {kernel}", 1e3 * best_time(lambda o=o: o.value_and_grad(th))])
+    times.append([f"C {kernel}", 1e3 * best_time(lambda F=F, d=d: F(th, *d))])
 table(["variant", "J+grad ms"], times, fmt="{:>20}")
 
 # %% [markdown]
@@ -173,7 +163,7 @@ print(f"max |u_C - u_Python| on 500 states: {err:.2e} (|u| up to {np.abs(u_py).m
 assert err <= 1e-12 * np.max(codegen.policy_rounding_scale(p, pol, theta_pol, Xs))
 assert codegen.check_policy(so, "aepilco_policy", p, pol, theta_pol) < 1e-12
 x0 = np.zeros(4)
-t_c = best(lambda: cpol(x0), 20)
+t_c = best_time(lambda: cpol(x0), 20)
 print(f"one policy call through ctypes: {1e6 * t_c:.1f} us")
 
 # %%

@@ -165,6 +165,15 @@ def verdict(system: str, t: dict) -> str:
     return "; ".join(words) if words else "not enough paired runs for a comparison"
 
 
+def _save(fig, path: Path) -> str:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path.name
+
+
 def figures(rows: list[dict], results: Path) -> list[str]:
     import matplotlib
 
@@ -189,11 +198,7 @@ def figures(rows: list[dict], results: Path) -> list[str]:
                 ax.plot(t, r["conv_real"], f"--{mk}", ms=3, label=f"{name} real")
             ax.set(xlabel="step", ylabel="cost", title=f"{system}: convergent trial, seed {s}")
             ax.legend(fontsize=8)
-            fig.tight_layout()
-            path = results / f"fig2_{system}.png"
-            fig.savefig(path, dpi=100)
-            plt.close(fig)
-            made.append(path.name)
+            made.append(_save(fig, results / f"fig2_{system}.png"))
         # Figure 3 analog: mean tail cost per trial over seeds, per method
         fig, ax = plt.subplots(figsize=(7, 3.5))
         for method in METHODS:
@@ -206,11 +211,7 @@ def figures(rows: list[dict], results: Path) -> list[str]:
         ax.set(xlabel="trial", ylabel=f"mean cost, last {setup.tail_steps} steps",
                title=f"{system}: mean over seeds", ylim=(-0.05, 1.05))
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        path = results / f"fig3_{system}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        made.append(path.name)
+        made.append(_save(fig, results / f"fig3_{system}.png"))
     return made
 
 
