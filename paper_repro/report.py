@@ -202,7 +202,8 @@ def figures(rows: list[dict], results: Path) -> list[str]:
         # Figure 3 analog: mean tail cost per trial over seeds, per method
         fig, ax = plt.subplots(figsize=(7, 3.5))
         for method in METHODS:
-            curves = [r["tail_cost"] for r in srows if r["method"] == method and r["tail_cost"]]
+            curves = [r["tail_cost"] for r in srows
+                      if r["method"] == method and r["tail_cost"] and r["complete"]]
             if not curves:
                 continue
             n = min(len(c) for c in curves)
@@ -294,7 +295,9 @@ def main(argv=None) -> int:
         sections.append(write_variant(rows, variant, results, a.markdown))
     if not sections:
         ap.error(f"no finished trials under {a.runs} for {a.variant}")
-    a.markdown.write_text(HEADER + "\n" + "\n".join(sections))
+    notes = Path(__file__).parent / "NOTES.md"  # hand-written status and findings
+    extra = "\n" + notes.read_text() if notes.exists() else ""
+    a.markdown.write_text(HEADER + extra + "\n" + "\n".join(sections))
     print(f"{a.markdown} written ({len(sections)} variants)")
     return 0
 
