@@ -13,7 +13,7 @@ The initial state is not counted (as in the original package).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 
 import casadi as ca
 
@@ -53,6 +53,7 @@ class ObjectiveFunctions:
     n_params: int
 
 
+@lru_cache(maxsize=8)  # data are inputs: trials with the same shapes reuse the graph
 def build_objective(problem, policy, N: int, H: int, *, kernel=None, horizon_mode="inline",
                     literal_sign: bool = False) -> ObjectiveFunctions:
     """Build J for ``problem`` with ``policy`` and N GP points (or inducing inputs).
