@@ -30,14 +30,14 @@ def _finite(name):
     return parse
 
 
-def _positive_int(name):
+def _positive_int(name, lo=1):
     def parse(text):
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{name} must be >= {lo}, got {v}")
         return v
     return parse
 
@@ -58,6 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="use Eq. 12's printed sign (alpha > 0 penalises entropy)")
     run.add_argument("--trials", type=_positive_int("--trials"), default=10)
     run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--stop-after-success", type=_positive_int("--stop-after-success", 0),
+                     default=None, metavar="K",
+                     help="end the run K trials after the first solved one")
     run.add_argument("--optimizer", choices=("bfgs", "ipopt"), default="bfgs")
     run.add_argument("--max-iter", type=_positive_int("--max-iter"), default=150,
                      help="policy optimiser iterations per trial (default 150)")
@@ -88,7 +91,7 @@ def _config_from_args(a, ap) -> LearnerConfig:
                              alpha_decay=a.alpha_decay, literal_sign=a.literal_sign,
                              trials=a.trials, seed=a.seed, optimizer=a.optimizer,
                              max_iter=a.max_iter, n_centres=a.n_centres, kernel=a.kernel,
-                             compiled=a.compiled)
+                             compiled=a.compiled, stop_after_success=a.stop_after_success)
     except ValueError as exc:
         ap.error(str(exc))
 

@@ -89,6 +89,9 @@ class LearnerConfig:
     """Iterations of the joint FITC optimisation (inducing inputs + hyperparameters)."""
     success_threshold: float = 0.1
     success_hold: int = 10
+    stop_after_success: int | None = None
+    """End the run this many trials after its first successful trial (0 = at it); None =
+    always run all ``trials``. Saves compute where only trials-to-success is wanted."""
 
     def __post_init__(self):
         if self.problem not in PROBLEMS:
@@ -110,7 +113,19 @@ class LearnerConfig:
         if self.n_centres is not None and (not isinstance(self.n_centres, int)
                                            or self.n_centres < 1):
             raise ValueError(f"n_centres must be a positive integer, got {self.n_centres!r}")
+        v = self.stop_after_success
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+            raise ValueError(f"stop_after_success must be None or an integer >= 0, got {v!r}")
         SuccessRule(self.success_threshold, self.success_hold)
+
+    def finished(self, records: Sequence[TrialRecord]) -> bool:
+        """Whether a run with these records is over: all trials done, or the
+        ``stop_after_success`` trials after the first success are done."""
+        if records and records[-1].trial >= self.trials:
+            return True
+        first, _ = trials_to_success(records)
+        return (self.stop_after_success is not None and first is not None
+                and records[-1].trial >= first + self.stop_after_success)
 
     def alpha_at(self, trial: int) -> float:
         """Exploration weight used in trial ``trial`` (1-based)."""
@@ -207,6 +222,8 @@ def learn(config: LearnerConfig, history: Sequence[TrialRecord] = (),
     gp_settings = GPTrainSettings(max_iter=config.gp_max_iter)
     fitc_settings = GPTrainSettings(max_iter=config.fitc_max_iter)
     for k in range(last.trial + 1, config.trials + 1):
+        if config.finished(history):
+            return
         rng = np.random.default_rng([config.seed, k])
         X, Y = data_from_rollouts(p, rollouts)
         t = time.perf_counter()
@@ -246,6 +263,7 @@ def learn(config: LearnerConfig, history: Sequence[TrialRecord] = (),
                           np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
                           rule(real), [roll], hyp, Xu, theta, parts["logdet"])
         rollouts.append(roll)
+        history.append(rec)
         log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)
         yield rec
 

@@ -54,10 +54,14 @@ def git_commit() -> str | None:
         return None
 
 
+_ENDING = ("trials", "stop_after_success")  # settings that only say when a run ends
+
+
 def open_run(out: Path, config: LearnerConfig) -> list[TrialRecord]:
     """Prepare ``out`` for ``config``; return the trials already finished there.
 
-    A folder with another configuration (any setting but the number of trials differs) raises
+    A folder with another configuration (any setting but the number of trials or
+    ``stop_after_success`` differs: those only say when the run ends) raises
     RunFolderError naming the differing settings; nothing is touched then.
     """
     out = Path(out)
@@ -73,7 +77,7 @@ def open_run(out: Path, config: LearnerConfig) -> list[TrialRecord]:
         # settings added after the folder was written take their defaults
         defaults = {f.name: f.default for f in dataclasses.fields(LearnerConfig)}
         old = {k: old.get(k, defaults.get(k)) for k in set(old) | set(new)}
-        diff = sorted(k for k in set(old) | set(new) if k != "trials" and old.get(k) != new.get(k))
+        diff = sorted(k for k in set(old) | set(new) if k not in _ENDING and old.get(k) != new.get(k))
         if diff:
             what = ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in diff)
             raise RunFolderError(f"{out} holds a different run ({what}); choose another --out")

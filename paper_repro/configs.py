@@ -23,6 +23,10 @@ class SystemSetup:
     paper_trials: dict  # paper Table 7
     paper_distance: dict  # paper Table 6
     paper_time: dict  # paper Table 8 (total, per trial; seconds)
+    # ours: end a run this many trials after its first success (None = all trials). Trials
+    # after that cannot change trials-to-success, and on 2 cores the 40-trial systems cost
+    # tens of minutes per run; 3 more trials still show whether the solution holds.
+    stop_after_success: int | None = 3
 
 
 ALPHA0 = 0.1  # paper Eq. 20 text
@@ -32,7 +36,8 @@ SYSTEMS = {
     "cartpole": SystemSetup("cartpole", 100, 12, 0.3, 0.2, 15, 16,
                             {"pilco": 8, "aepilco-fixed": 7, "aepilco-decay": 4},
                             {"pilco": 0.3874, "aepilco": 0.1013},
-                            {"pilco": (27, 3.4), "aepilco": (18, 4.5)}),
+                            {"pilco": (27, 3.4), "aepilco": (18, 4.5)},
+                            stop_after_success=None),  # cheap: full learning curves
     "pendubot": SystemSetup("pendubot", 150, 30, 0.005, 500.0, 40, 30,
                             {"pilco": 15, "aepilco-fixed": 10, "aepilco-decay": 9},
                             {"pilco": 0.3433, "aepilco": 0.0635},
@@ -81,4 +86,5 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     return LearnerConfig(problem=system, method=learner_method, alpha=alpha, alpha_decay=decay,
                          literal_sign=literal, trials=trials, seed=seed, max_iter=iters,
                          n_centres=centres, fitc_max_iter=10 if quick else 100,
-                         gp_max_iter=30 if quick else 300)
+                         gp_max_iter=30 if quick else 300,
+                         stop_after_success=None if quick else s.stop_after_success)

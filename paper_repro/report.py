@@ -10,13 +10,18 @@ Definitions (written into REPRODUCTION.md too):
 - convergent trial: that first successful trial; Table 6's distance is the Euclidean norm of
   (predicted E[c_t] - real c_t) over its steps, as the paper.
 - Table 8: total wall time up to and including the convergent trial, and mean per trial.
-- Figure 3: mean real cost of the last 16/30/20/70 steps per trial, averaged over seeds.
+- Figure 3: mean real cost of the last 16/30/20/70 steps per trial, averaged over seeds
+  (bold, over the trials every run reached) and per run (thin).
+- complete run: all trials done, or (systems other than the cart pole) the 3 trials after
+  the first success done (configs.SystemSetup.stop_after_success); mean time per trial is
+  over the trials a run did.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -24,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aepilco_sym.learner import trials_to_success
+from aepilco_sym.learner import LearnerConfig, trials_to_success
 from aepilco_sym.runio import load_trials
 
 from .configs import METHODS, SYSTEMS
@@ -55,7 +60,8 @@ def collect(root: Path) -> list[dict]:
                 rows.append({
                     "system": system, "method": method, "seed": cfg["seed"],
                     "budget": cfg["trials"], "trials_done": recs[-1].trial,
-                    "complete": recs[-1].trial >= cfg["trials"],
+                    "complete": _config_of(cfg).finished(recs),
+                    "stopped_early": recs[-1].trial < cfg["trials"],
                     "trials_to_success": first, "stayed_solved": stayed,
                     "distance": (float(np.linalg.norm(conv.pred_cost - conv.real_cost))
                                  if conv is not None else None),
@@ -71,6 +77,11 @@ def collect(root: Path) -> list[dict]:
                                if r.pred_logdet is not None],
                 })
     return rows
+
+
+def _config_of(cfg: dict) -> LearnerConfig:
+    known = {f.name for f in dataclasses.fields(LearnerConfig)}
+    return LearnerConfig(**{k: v for k, v in cfg.items() if k in known})
 
 
 def _censored(rows):
@@ -206,9 +217,15 @@ def figures(rows: list[dict], results: Path) -> list[str]:
                       if r["method"] == method and r["tail_cost"] and r["complete"]]
             if not curves:
                 continue
+            # runs may end early (stop_after_success): thin lines show each run in full,
+            # the bold mean covers only the trials every run reached
             n = min(len(c) for c in curves)
             mean = np.mean([c[:n] for c in curves], axis=0)
-            ax.plot(np.arange(1, n + 1), mean, "-o", ms=3, label=f"{method} ({len(curves)})")
+            line, = ax.plot(np.arange(1, n + 1), mean, "-o", ms=3,
+                            label=f"{method} ({len(curves)})")
+            for c in curves:
+                ax.plot(np.arange(1, len(c) + 1), c, "-", lw=0.6, alpha=0.3,
+                        color=line.get_color())
         ax.set(xlabel="trial", ylabel=f"mean cost, last {setup.tail_steps} steps",
                title=f"{system}: mean over seeds", ylim=(-0.05, 1.05))
         ax.legend(fontsize=7)
@@ -239,7 +256,11 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
             done = [r for r in m if r["complete"]]
             part = [f"seed {r['seed']}: {r['trials_done']}/{r['budget']}" for r in m
                     if not r["complete"]]
-            lines.append(f"| {system} | {method} | {len(done)} | {', '.join(part) or '-'} |")
+            early = sum(r["stopped_early"] for r in done)
+            note = f" ({early} ended {SYSTEMS[system].stop_after_success} trials after " \
+                   "their first success)" if early else ""
+            lines.append(f"| {system} | {method} | {len(done)}{note} | "
+                         f"{', '.join(part) or '-'} |")
     lines += ["", "### Table 7 analog: trials to success", "",
               "median [IQR] over seeds, failures counted as budget + 1; 'paper' is the "
               "paper's single run.", "",
@@ -308,7 +329,7 @@ def write_variant(rows: list[dict], variant: str, results: Path, md_path: Path) 
     t = tables(rows)
     with open(results / "runs.csv", "w", newline="") as f:
         keys = ["system", "method", "seed", "budget", "trials_done", "complete",
-                "trials_to_success", "stayed_solved", "distance", "time_total", "time_per_trial"]
+                "stopped_early", "trials_to_success", "stayed_solved", "distance", "time_total", "time_per_trial"]
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)

@@ -17,6 +17,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 from aepilco_sym.runner import run_task
 
@@ -38,15 +39,16 @@ class Task:
         return make_config(self.system, self.method, self.seed, variant=self.variant,
                            quick=self.quick)
 
-    def finished_trials(self) -> int:
+    def trial_marks(self) -> list[SimpleNamespace]:
+        """(trial, success) of each finished trial, from trials.jsonl alone."""
         path = self.out / "trials.jsonl"
         if not path.exists():
-            return -1
-        lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
-        return json.loads(lines[-1])["trial"] if lines else -1
+            return []
+        metas = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()]
+        return [SimpleNamespace(trial=m["trial"], success=m["success"]) for m in metas]
 
     def done(self) -> bool:
-        return self.finished_trials() >= self.config().trials
+        return self.config().finished(self.trial_marks())
 
 
 def make_tasks(systems, methods, seeds, variant="paper", quick=False, out=DEFAULT_OUT):

@@ -54,6 +54,26 @@ def test_trials_to_success():
     assert trials_to_success(recs[:2]) == (None, False)
 
 
+def test_stop_after_success_ends_the_run():
+    from types import SimpleNamespace as R
+
+    marks = [R(trial=0, success=False), R(trial=1, success=False), R(trial=2, success=True)]
+    assert not LearnerConfig(trials=5).finished(marks)
+    assert LearnerConfig(trials=5, stop_after_success=0).finished(marks)
+    assert not LearnerConfig(trials=5, stop_after_success=2).finished(marks)
+    later = marks + [R(trial=3, success=False), R(trial=4, success=True)]
+    assert LearnerConfig(trials=9, stop_after_success=2).finished(later)
+    assert LearnerConfig(trials=4).finished(later)
+    assert not LearnerConfig(trials=1, stop_after_success=0).finished([])
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="stop_after_success"):
+            LearnerConfig(stop_after_success=bad)
+    # learn() yields nothing more once the history meets the stop rule
+    history = [R(trial=k, success=s.success, rollouts=[], theta=None, hyp=None, Xu=None)
+               for k, s in enumerate(marks)]
+    assert list(learn(LearnerConfig(trials=5, stop_after_success=0), history=history)) == []
+
+
 def test_learn_records_shapes():
     cfg = LearnerConfig(trials=1, max_iter=3, n_centres=5, seed=1)
     recs = list(learn(cfg))
@@ -98,6 +118,7 @@ def test_run_folder_and_resume_matches_uninterrupted(tmp_path):
     ["run", "cartpole", "--method", "aepilco", "--alpha-decay", "fast"],
     ["run", "cartpole", "--trials", "0"],
     ["run", "cartpole", "--trials", "-3"],
+    ["run", "cartpole", "--stop-after-success", "-1"],
 ])
 def test_bad_arguments_exit_2(args, tmp_path):
     assert run_cli([*args, "--out", str(tmp_path / "x")]) == 2
@@ -119,6 +140,10 @@ def test_folder_of_another_run_is_refused_untouched(tmp_path):
     assert run_cli(["run", "cartpole", "--out", str(other)]) == 2
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert [p.name for p in other.iterdir()] == ["notes.txt"]
+    # when the run ends is not what the run is: a new stop rule (or budget) resumes it
+    recs = runio.open_run(out, LearnerConfig(trials=3, max_iter=3, n_centres=5,
+                                             stop_after_success=1))
+    assert [r.trial for r in recs] == [0, 1]
 
 
 def test_ctrl_c_keeps_finished_trials(tmp_path, monkeypatch):
