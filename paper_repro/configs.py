@@ -64,20 +64,57 @@ METHODS = {
 
 VARIANTS = ("paper", "reference")
 
+#: paper 4.3 / Fig. 3: the fixed alphas compared per system (besides 0 = PILCO)
+FIG3_ALPHAS = {"cartpole": (0.1, 0.2, 0.3, 0.4), "pendubot": (0.002, 0.004, 0.005, 0.006),
+               "double_pendulum": (0.0005, 0.001, 0.0015, 0.002),
+               "cart_double_pendulum": (0.0001, 0.0002, 0.0005, 0.001)}
+
+
+def sweep_method(alpha: float, literal: bool = False) -> str:
+    """Name of a fixed-alpha run at a chosen alpha, e.g. 'aepilco-fixed@0.1'."""
+    return f"aepilco-fixed{'-literal' if literal else ''}@{alpha:g}"
+
+
+def fig3_methods(system: str) -> list[str]:
+    """The Figure 3 sweep of ``system`` other than the runs of METHODS (alpha 0 and the
+    paper's chosen alpha)."""
+    return [sweep_method(a) for a in FIG3_ALPHAS[system] if a != SYSTEMS[system].alpha_fixed]
+
+
+def parse_method(method: str) -> tuple[str, float | None]:
+    """'aepilco-fixed@0.1' -> ('aepilco-fixed', 0.1); a METHODS name -> (name, None)."""
+    base, at, text = str(method).partition("@")
+    if base not in METHODS:
+        raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)} "
+                         "(fixed-alpha ones may take @alpha, e.g. aepilco-fixed@0.1)")
+    if not at:
+        return base, None
+    if METHODS[base][1] != "fixed":
+        raise ValueError(f"only fixed-alpha methods take @alpha, got {method!r}")
+    try:
+        alpha = float(text)
+    except ValueError:
+        alpha = float("nan")
+    if not (alpha > 0 and alpha < float("inf")):
+        raise ValueError(f"alpha in {method!r} must be a positive finite number")
+    return base, alpha
+
 
 def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                 quick: bool = False) -> LearnerConfig:
-    """The LearnerConfig of one run. ``reference`` uses 150 line searches (the original
+    """The LearnerConfig of one run (``method``: a METHODS name or a sweep name such as
+    'aepilco-fixed@0.1'). ``reference`` uses 150 line searches (the original
     package's budget); ``quick`` shrinks everything for a minutes-long smoke run."""
     if system not in SYSTEMS:
         raise ValueError(f"unknown system {system!r}; known: {', '.join(SYSTEMS)}")
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
+    base, alpha_given = parse_method(method)
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
     s = SYSTEMS[system]
-    learner_method, schedule, literal = METHODS[method]
+    learner_method, schedule, literal = METHODS[base]
     alpha = None if schedule is None else (s.alpha_fixed if schedule == "fixed" else ALPHA0)
+    if alpha_given is not None:
+        alpha = alpha_given
     decay = s.omega if schedule == "decay" else None
     iters = REFERENCE_LINE_SEARCHES if variant == "reference" else s.line_searches
     trials, centres = s.trials, s.n_centres

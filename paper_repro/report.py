@@ -32,7 +32,7 @@ import numpy as np
 from aepilco_sym.learner import LearnerConfig, trials_to_success
 from aepilco_sym.runio import load_trials
 
-from .configs import METHODS, SYSTEMS
+from .configs import METHODS, SYSTEMS, parse_method
 from .run import DEFAULT_OUT
 
 RESULTS = Path(__file__).parent / "results"
@@ -43,11 +43,8 @@ def collect(root: Path) -> list[dict]:
     """One row per run folder under root/<system>/<method>/seed<k>."""
     rows = []
     for system in SYSTEMS:
-        for method in METHODS:
-            base = root / system / method
-            if not base.exists():
-                continue
-            for run in sorted(base.glob("seed*")):
+        for method in _methods_in(root / system):
+            for run in sorted((root / system / method).glob("seed*")):
                 recs = load_trials(run) if (run / "trials.jsonl").exists() else []
                 if not recs:
                     continue
@@ -59,6 +56,8 @@ def collect(root: Path) -> list[dict]:
                 tail = SYSTEMS[system].tail_steps
                 rows.append({
                     "system": system, "method": method, "seed": cfg["seed"],
+                    "alpha": cfg["alpha"] if cfg["method"] == "aepilco" else 0.0,
+                    "alpha_decay": cfg["alpha_decay"], "literal_sign": cfg["literal_sign"],
                     "budget": cfg["trials"], "trials_done": recs[-1].trial,
                     "complete": _config_of(cfg).finished(recs),
                     "stopped_early": recs[-1].trial < cfg["trials"],
@@ -77,6 +76,28 @@ def collect(root: Path) -> list[dict]:
                                if r.pred_logdet is not None],
                 })
     return rows
+
+
+def _methods_in(folder: Path) -> list[str]:
+    """Method folders present: METHODS order first, then the alpha sweeps by alpha."""
+    if not folder.is_dir():
+        return []
+    found = {d.name for d in folder.iterdir() if d.is_dir()}
+    sweeps = []
+    for name in found - set(METHODS):
+        try:
+            sweeps.append((parse_method(name), name))
+        except ValueError:
+            continue  # not a run folder of ours
+    return [m for m in METHODS if m in found] + [n for (b, a), n in sorted(sweeps)]
+
+
+def _present(rows: list[dict]) -> list[str]:
+    seen = []
+    for r in rows:
+        if r["method"] not in seen:
+            seen.append(r["method"])
+    return seen
 
 
 def _config_of(cfg: dict) -> LearnerConfig:
@@ -110,7 +131,7 @@ def tables(rows: list[dict]) -> dict:
         if not srows:
             continue
         per = {}
-        for method in METHODS:
+        for method in _present(srows):
             m = [r for r in srows if r["method"] == method and r["complete"]]
             if not m:
                 continue
@@ -131,7 +152,7 @@ def tables(rows: list[dict]) -> dict:
             }
         tests = {}
         base = {r["seed"]: r for r in srows if r["method"] == "pilco" and r["complete"]}
-        for method in METHODS:
+        for method in _present(srows):
             if method == "pilco":
                 continue
             other = {r["seed"]: r for r in srows if r["method"] == method and r["complete"]}
@@ -185,6 +206,16 @@ def _save(fig, path: Path) -> str:
     return path.name
 
 
+def _tail_curves(ax, curves, label):
+    """Runs may end early (stop_after_success): thin lines show each run in full, the bold
+    mean covers only the trials every run reached."""
+    n = min(len(c) for c in curves)
+    line, = ax.plot(np.arange(1, n + 1), np.mean([c[:n] for c in curves], axis=0), "-o",
+                    ms=3, label=label)
+    for c in curves:
+        ax.plot(np.arange(1, len(c) + 1), c, "-", lw=0.6, alpha=0.3, color=line.get_color())
+
+
 def figures(rows: list[dict], results: Path) -> list[str]:
     import matplotlib
 
@@ -210,25 +241,28 @@ def figures(rows: list[dict], results: Path) -> list[str]:
             ax.set(xlabel="step", ylabel="cost", title=f"{system}: convergent trial, seed {s}")
             ax.legend(fontsize=8)
             made.append(_save(fig, results / f"fig2_{system}.png"))
-        # Figure 3 analog: mean tail cost per trial over seeds, per method
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        for method in METHODS:
-            curves = [r["tail_cost"] for r in srows
-                      if r["method"] == method and r["tail_cost"] and r["complete"]]
-            if not curves:
-                continue
-            # runs may end early (stop_after_success): thin lines show each run in full,
-            # the bold mean covers only the trials every run reached
-            n = min(len(c) for c in curves)
-            mean = np.mean([c[:n] for c in curves], axis=0)
-            line, = ax.plot(np.arange(1, n + 1), mean, "-o", ms=3,
-                            label=f"{method} ({len(curves)})")
-            for c in curves:
-                ax.plot(np.arange(1, len(c) + 1), c, "-", lw=0.6, alpha=0.3,
-                        color=line.get_color())
-        ax.set(xlabel="trial", ylabel=f"mean cost, last {setup.tail_steps} steps",
-               title=f"{system}: mean over seeds", ylim=(-0.05, 1.05))
-        ax.legend(fontsize=7)
+        # Figure 3 analog: mean tail cost per trial over seeds; (a) the methods, (b) the
+        # fixed-alpha sweep (rewarding sign) beside PILCO's alpha = 0, as the paper's figure
+        sweep = [m for m in _present(srows) if m == "pilco" or
+                 (m.startswith("aepilco-fixed") and "literal" not in m)]
+        panels = [("methods", [m for m in _present(srows) if "@" not in m])]
+        if any("@" in m for m in sweep):
+            sweep.sort(key=lambda m: next(r["alpha"] for r in srows if r["method"] == m))
+            panels.append(("fixed alpha", sweep))
+        fig, axes = plt.subplots(1, len(panels), figsize=(7 * len(panels), 3.5), squeeze=False)
+        for ax, (title, methods) in zip(axes[0], panels):
+            for method in methods:
+                curves = [r["tail_cost"] for r in srows
+                          if r["method"] == method and r["tail_cost"] and r["complete"]]
+                if not curves:
+                    continue
+                alpha = next(r["alpha"] for r in srows if r["method"] == method)
+                label = method if title == "methods" else f"alpha = {alpha:g}"
+                _tail_curves(ax, curves, f"{label} ({len(curves)})")
+            ax.set(xlabel="trial", ylabel=f"mean cost, last {setup.tail_steps} steps",
+                   title=f"{system}: {title}, mean over seeds", ylim=(-0.05, 1.05))
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7)
         made.append(_save(fig, results / f"fig3_{system}.png"))
     return made
 
@@ -249,10 +283,9 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
              "| system | method | complete runs | unfinished runs (trials done / budget) |",
              "|---|---|---|---|"]
     for system in SYSTEMS:
-        for method in METHODS:
-            m = [r for r in rows if r["system"] == system and r["method"] == method]
-            if not m:
-                continue
+        srows = [r for r in rows if r["system"] == system]
+        for method in _present(srows):
+            m = [r for r in srows if r["method"] == method]
             done = [r for r in m if r["complete"]]
             part = [f"seed {r['seed']}: {r['trials_done']}/{r['budget']}" for r in m
                     if not r["complete"]]
@@ -269,7 +302,8 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
     for system, s in t.items():
         for method, r in s["methods"].items():
             # the paper's sign is ambiguous: its numbers stand beside both readings
-            paper = s["paper_trials"].get(method.replace("-literal", ""), "")
+            paper = ("" if "@" in method
+                     else s["paper_trials"].get(method.replace("-literal", ""), ""))
             lines.append(f"| {system} | {method} | {r['runs']} | {r['success_rate']:.0%} | "
                          f"{r['trials_to_success']} | {paper} |")
     lines += ["", "### Table 6 analog: distance of predicted and real cost at the convergent "
@@ -278,15 +312,15 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
     for system, s in t.items():
         for method, r in s["methods"].items():
             key = "pilco" if method == "pilco" else "aepilco"
-            lines.append(f"| {system} | {method} | {r['distance']} | "
-                         f"{s['paper_distance'].get(key, '')} |")
+            paper = "" if "@" in method else s["paper_distance"].get(key, "")
+            lines.append(f"| {system} | {method} | {r['distance']} | {paper} |")
     lines += ["", "### Table 8 analog: wall time on this machine (2 cores)", "",
               "| system | method | total to success (s, median) | per trial (s, median) | "
               "paper total / per trial |", "|---|---|---|---|---|"]
     for system, s in t.items():
         for method, r in s["methods"].items():
             key = "pilco" if method == "pilco" else "aepilco"
-            pt = s["paper_time"].get(key)
+            pt = None if "@" in method else s["paper_time"].get(key)
             paper = f"{pt[0]} / {pt[1]}" if pt else ""
             lines.append(f"| {system} | {method} | {r['time_total_s']} | "
                          f"{r['time_per_trial_s']} | {paper} |")
@@ -328,7 +362,7 @@ def write_variant(rows: list[dict], variant: str, results: Path, md_path: Path) 
     results.mkdir(parents=True, exist_ok=True)
     t = tables(rows)
     with open(results / "runs.csv", "w", newline="") as f:
-        keys = ["system", "method", "seed", "budget", "trials_done", "complete",
+        keys = ["system", "method", "seed", "alpha", "alpha_decay", "literal_sign", "budget", "trials_done", "complete",
                 "stopped_early", "trials_to_success", "stayed_solved", "distance", "time_total", "time_per_trial"]
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()

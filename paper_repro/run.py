@@ -1,11 +1,13 @@
 """Run the reproduction grid: systems x methods x seeds, one learner run (run folder) each.
 
-    python -m paper_repro.run [--systems S ...] [--methods M ...] [--seeds N] [--variant V]
-                              [--quick] [--workers K] [--scheduler tcp://HOST:PORT] [--out DIR]
+    python -m paper_repro.run [--systems S ...] [--methods M ...] [--fig3] [--seeds N]
+                              [--variant V] [--quick] [--workers K]
+                              [--scheduler tcp://HOST:PORT] [--out DIR]
 
 Seeds are shared across methods, so comparisons are paired. Finished runs are skipped and
 unfinished ones resume (each run folder is resumable). Runs go to local processes by default
-(--workers) or, unchanged, to a Dask distributed cluster (--scheduler).
+(--workers) or, unchanged, to a Dask distributed cluster (--scheduler). --fig3 adds the
+alpha sweep of the paper's Figure 3 (runs named aepilco-fixed@alpha).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from types import SimpleNamespace
 
 from aepilco_sym.runner import run_task
 
-from .configs import METHODS, SYSTEMS, VARIANTS, make_config
+from .configs import METHODS, SYSTEMS, VARIANTS, fig3_methods, make_config, parse_method
 
 DEFAULT_OUT = Path(__file__).parent / "runs"
 
@@ -51,11 +53,15 @@ class Task:
         return self.config().finished(self.trial_marks())
 
 
-def make_tasks(systems, methods, seeds, variant="paper", quick=False, out=DEFAULT_OUT):
+def make_tasks(systems, methods, seeds, variant="paper", quick=False, out=DEFAULT_OUT,
+               fig3=False):
+    """One Task per system x seed x method; ``fig3`` adds each system's Figure 3 alphas."""
     root = Path(out) / ("quick" if quick else variant)
+    per = {s: list(methods) + [m for m in (fig3_methods(s) if fig3 else ()) if m not in methods]
+           for s in systems}
     # seed-major order: a grid cut short still holds complete paired sets of methods
     return [Task(s, m, k, variant, quick, root / s / m / f"seed{k}")
-            for s in systems for k in seeds for m in methods]
+            for s in systems for k in seeds for m in per[s]]
 
 
 def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
@@ -93,7 +99,11 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m paper_repro.run", description=__doc__)
     ap.add_argument("--systems", nargs="+", default=list(SYSTEMS), choices=list(SYSTEMS))
-    ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    ap.add_argument("--methods", nargs="+", default=list(METHODS), metavar="M",
+                    help=f"of {', '.join(METHODS)}; fixed-alpha ones may take @alpha "
+                    "(aepilco-fixed@0.1)")
+    ap.add_argument("--fig3", action="store_true",
+                    help="also run the paper's Figure 3 alphas (aepilco-fixed@alpha)")
     ap.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
     ap.add_argument("--variant", choices=VARIANTS, default="paper")
     ap.add_argument("--quick", action="store_true", help="2 seeds, 2 trials, tiny budgets")
@@ -103,8 +113,13 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.seeds < 1 or a.workers < 1:
         ap.error("--seeds and --workers must be >= 1")
+    for m in a.methods:
+        try:
+            parse_method(m)
+        except ValueError as exc:
+            ap.error(str(exc))
     seeds = range(2 if a.quick else a.seeds)
-    tasks = make_tasks(a.systems, a.methods, seeds, a.variant, a.quick, a.out)
+    tasks = make_tasks(a.systems, a.methods, seeds, a.variant, a.quick, a.out, a.fig3)
     client = None
     if a.scheduler:
         from distributed import Client

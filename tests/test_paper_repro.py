@@ -9,7 +9,7 @@ import json
 import pytest
 
 from paper_repro import report, run
-from paper_repro.configs import METHODS, SYSTEMS, make_config
+from paper_repro.configs import FIG3_ALPHAS, METHODS, SYSTEMS, make_config, parse_method
 
 
 def test_configs_follow_the_paper():
@@ -22,17 +22,39 @@ def test_configs_follow_the_paper():
     with pytest.raises(ValueError, match="unknown method"):
         make_config("cartpole", "ppo", 0)
     assert set(SYSTEMS) == {"cartpole", "pendubot", "double_pendulum", "cart_double_pendulum"}
+    assert make_config("pendubot", "pilco", 0).stop_after_success == 3
+    assert make_config("cartpole", "pilco", 0).stop_after_success is None
+
+
+def test_figure3_sweep_names():
+    e = make_config("double_pendulum", "aepilco-fixed-literal@0.0015", 2)
+    assert (e.alpha, e.literal_sign, e.alpha_decay, e.n_centres) == (0.0015, True, None, 100)
+    assert parse_method("aepilco-fixed@1e-4") == ("aepilco-fixed", 1e-4)
+    for bad in ("aepilco-decay@0.1", "aepilco-fixed@-1", "aepilco-fixed@nan", "pilco@0.1",
+                "aepilco-fixed@x"):
+        with pytest.raises(ValueError):
+            parse_method(bad)
+    tasks = run.make_tasks(["cartpole", "pendubot"], ["pilco", "aepilco-fixed"], range(1),
+                           fig3=True)
+    names = {(t.system, t.method) for t in tasks}
+    assert {("cartpole", "aepilco-fixed@0.1"), ("pendubot", "aepilco-fixed@0.006")} <= names
+    # the paper's chosen alpha is the aepilco-fixed run itself, not a second copy
+    assert ("cartpole", "aepilco-fixed@0.3") not in names
+    assert len(tasks) == 2 * 2 + sum(len(FIG3_ALPHAS[s]) - 1 for s in ("cartpole", "pendubot"))
+    with pytest.raises(SystemExit) as exc:  # argparse's error exit, before any run starts
+        run.main(["--methods", "aepilco-decay@0.1", "--out", "/nonexistent/never-made"])
+    assert exc.value.code == 2
 
 
 def test_quick_grid_on_dask_then_local_skip_and_report(tmp_path):
     distributed = pytest.importorskip("distributed")
-    tasks = run.make_tasks(["cartpole"], ["pilco", "aepilco-fixed"], range(2), quick=True,
-                           out=tmp_path)
+    tasks = run.make_tasks(["cartpole"], ["pilco", "aepilco-fixed", "aepilco-fixed@0.05"],
+                           range(2), quick=True, out=tmp_path)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         res = run.run_grid(tasks, client=client, log=lambda *_: None)
-    assert len(res) == 4 and all(r["trials_done"] == 2 for r in res)
+    assert len(res) == 6 and all(r["trials_done"] == 2 for r in res)
     assert all(t.done() for t in tasks)
     assert run.run_grid(tasks, workers=1, log=lambda *_: None) == []  # finished: skipped
     results, md = tmp_path / "results", tmp_path / "REPRO.md"
@@ -40,7 +62,9 @@ def test_quick_grid_on_dask_then_local_skip_and_report(tmp_path):
                         str(results), "--markdown", str(md)]) == 0
     with open(results / "quick" / "runs.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 4 and {r["method"] for r in rows} == {"pilco", "aepilco-fixed"}
+    assert len(rows) == 6
+    assert {r["method"] for r in rows} == {"pilco", "aepilco-fixed", "aepilco-fixed@0.05"}
+    assert {r["alpha"] for r in rows if r["method"] == "aepilco-fixed@0.05"} == {"0.05"}
     summary = json.loads((results / "quick" / "summary.json").read_text())
     assert "cartpole" in summary["tables"]
     text = md.read_text()
@@ -48,4 +72,5 @@ def test_quick_grid_on_dask_then_local_skip_and_report(tmp_path):
         assert heading in text
     assert (results / "quick" / "fig3_cartpole.png").exists()
     assert "](results/quick/fig3_cartpole.png)" in text  # relative link from the markdown
-    assert set(METHODS) >= {r["method"] for r in rows}
+    assert set(METHODS) >= {r["method"] for r in rows} - {"aepilco-fixed@0.05"}
+    assert "| cartpole | aepilco-fixed@0.05 | 2 |" in text
