@@ -32,7 +32,7 @@ import numpy as np
 from aepilco_sym.learner import LearnerConfig, trials_to_success
 from aepilco_sym.runio import load_trials
 
-from .configs import METHODS, SYSTEMS, parse_method
+from .configs import METHODS, SYSTEMS, make_config, parse_method
 from .run import DEFAULT_OUT
 
 RESULTS = Path(__file__).parent / "results"
@@ -166,12 +166,14 @@ def tables(rows: list[dict]) -> dict:
             tests[method] = {"pairs": len(seeds), "median_pilco_minus_method": float(np.median(d)),
                              "wilcoxon_p": p}
         out[system] = {"methods": per, "paired": tests, "paper_trials": setup.paper_trials,
+                       "decay_alpha_1": make_config(system, "aepilco-decay", 0).alpha_at(1),
+                       "omega": setup.omega,
                        "paper_distance": setup.paper_distance, "paper_time": setup.paper_time}
     return out
 
 
-def verdict(system: str, t: dict) -> str:
-    """Plain words per system from the paired tests."""
+def verdict(system: str, t: dict) -> list[str]:
+    """Plain words per system from the paired tests, one sentence per finding."""
     words = []
     for method, r in t["paired"].items():
         diff, p = r["median_pilco_minus_method"], r["wilcoxon_p"]
@@ -182,6 +184,11 @@ def verdict(system: str, t: dict) -> str:
         else:
             words.append(f"{method}: no significant difference from PILCO (median paired "
                          f"difference {diff:+g}, p = {p:.3g}, {r['pairs']} seeds)")
+    if t["decay_alpha_1"] < 1e-30:  # below any double's resolution next to the cost sum
+        words.append(f"with omega = {t['omega']:g} the decaying alpha is "
+                     f"{t['decay_alpha_1']:.3g} at trial 1 and smaller after, numerically "
+                     "zero: aepilco-decay is PILCO here (J and its gradient are bit-identical "
+                     "to PILCO's, paper_repro/NOTES.md)")
     meth = t["methods"]
     base = meth.get("pilco", {}).get("spread")
     for reward, literal in (("aepilco-fixed", "aepilco-fixed-literal"),
@@ -194,7 +201,7 @@ def verdict(system: str, t: dict) -> str:
                      f"{reward} (entropy rewarded) and {sl - base:+.2f} with {literal} "
                      f"(Eq. 12 as printed), so {more} is the reading that explores more, "
                      "as the paper's text says a larger alpha should")
-    return "; ".join(words) if words else "not enough paired runs for a comparison"
+    return words or ["not enough paired runs for a comparison"]
 
 
 def _save(fig, path: Path) -> str:
@@ -326,7 +333,8 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
                          f"{r['time_per_trial_s']} | {paper} |")
     lines += ["", "### Paired comparison and verdict", ""]
     for system, s in t.items():
-        lines.append(f"- **{system}**: {verdict(system, s)}.")
+        lines.append(f"- **{system}**")
+        lines += [f"  - {w}." for w in verdict(system, s)]
     if figs:
         lines += ["", "### Figures", ""] + [f"![{f}]({rel}/{f})" for f in figs]
     return "\n".join(lines) + "\n"
