@@ -168,6 +168,8 @@ def cmd_run(a, ap) -> int:
     try:
         records = run_to_folder(config, out, plots=not a.no_plots, progress=progress,
                                 on_record=on_record)
+    except runio.RunBusyError as exc:
+        ap.error(str(exc))
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()

@@ -11,19 +11,30 @@ import json
 import os
 import platform
 import subprocess
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: runs are not locked against each other
+    fcntl = None
 
 from .learner import LearnerConfig, TrialRecord
 from .plant import Rollout
 
 CONFIG = "config.json"
 TRIALS = "trials.jsonl"
+LOCK = ".lock"
 
 
 class RunFolderError(ValueError):
     """The folder holds something this run must not overwrite or cannot continue."""
+
+
+class RunBusyError(RunFolderError):
+    """Another process is running this run folder."""
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -33,6 +44,29 @@ def _atomic_write(path: Path, data: bytes) -> None:
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+@contextmanager
+def run_lock(out: Path):
+    """Hold the run folder ``out`` exclusively while its run continues, so two processes
+    (two terminals, two grid runners) never write the same run. Raises RunFolderError at
+    once (RunBusyError) if another process holds it. The lock is the OS's (flock): it ends with the process,
+    so a crash leaves nothing stale."""
+    if fcntl is None:
+        yield
+        return
+    fd = os.open(Path(out) / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise RunBusyError(f"{out} is being run by another process; wait for it or "
+                             "stop it first") from None
+    try:
+        yield
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
 
 
 def versions() -> dict:

@@ -18,9 +18,15 @@ def run_to_folder(config: LearnerConfig, out: Path, *, plots: bool = True,
                   on_record: Callable[[TrialRecord], None] | None = None) -> list[TrialRecord]:
     """Continue (or start) the run of ``config`` in ``out``; every finished trial is saved
     before the next one starts. Returns all records. Raises runio.RunFolderError when ``out``
-    holds another run."""
+    holds another run or another process is running it."""
     out = Path(out)
-    records = runio.open_run(out, config)
+    runio.open_run(out, config)
+    with runio.run_lock(out):
+        return _continue(config, out, plots, progress, on_record)
+
+
+def _continue(config, out, plots, progress, on_record) -> list[TrialRecord]:
+    records = runio.load_trials(out)  # read under the lock: what is there now
     problem = get_problem(config.problem)
     for rec in learn(config, history=list(records), progress=progress):
         runio.save_trial(out, rec)
@@ -52,7 +58,10 @@ def run_task(config_dict: dict, out: str, plots: bool = False) -> dict:
     from .learner import trials_to_success
 
     threadpool_limits(1)
-    recs = run_to_folder(LearnerConfig(**config_dict), Path(out), plots=plots)
+    try:
+        recs = run_to_folder(LearnerConfig(**config_dict), Path(out), plots=plots)
+    except runio.RunBusyError:
+        return {"out": str(out), "busy": True}  # another runner has it; rerun picks it up
     first, stayed = trials_to_success(recs)
     return {"out": str(out), "trials_done": recs[-1].trial, "trials_to_success": first,
-            "stayed_solved": stayed}
+            "stayed_solved": stayed, "busy": False}

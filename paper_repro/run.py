@@ -76,7 +76,9 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
     def report(i, res):
         el = time.perf_counter() - t0
         eta = el / i * (len(todo) - i)
-        log(f"[{i}/{len(todo)}] {res['out']}: trials to success {res['trials_to_success']} "
+        what = ("skipped: another runner has it" if res.get("busy")
+                else f"trials to success {res['trials_to_success']}")
+        log(f"[{i}/{len(todo)}] {res['out']}: {what} "
             f"| elapsed {el / 60:.1f} min, remaining about {eta / 60:.1f} min")
 
     args = [(t.config().to_dict(), str(t.out)) for t in todo]

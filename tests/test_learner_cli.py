@@ -146,6 +146,32 @@ def test_folder_of_another_run_is_refused_untouched(tmp_path):
     assert [r.trial for r in recs] == [0, 1]
 
 
+def test_a_run_in_use_is_refused(tmp_path):
+    import subprocess
+    import sys
+
+    from aepilco_sym import runner
+
+    out = tmp_path / "run"
+    cfg = LearnerConfig(trials=1, max_iter=3, n_centres=5)
+    runio.open_run(out, cfg)
+    # another process holds the folder's lock (flock is per open file, so use a process)
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time\nfrom aepilco_sym import runio\n"
+        f"with runio.run_lock({str(out)!r}):\n    print('held', flush=True)\n"
+        "    sys.stdin.readline()")], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(runio.RunBusyError, match="another process"):
+            runner.run_to_folder(cfg, out, plots=False)
+        assert runner.run_task(cfg.to_dict(), str(out)) == {"out": str(out), "busy": True}
+        assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--out", str(out)]) == 2
+        assert not (out / "trials.jsonl").exists()
+    finally:
+        holder.communicate("\n", timeout=30)
+    assert [r.trial for r in runner.run_to_folder(cfg, out, plots=False)] == [0, 1]
+
+
 def test_ctrl_c_keeps_finished_trials(tmp_path, monkeypatch):
     from aepilco_sym import runner
 
