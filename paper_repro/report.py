@@ -74,6 +74,10 @@ def collect(root: Path) -> list[dict]:
                     # mean predicted ln|Sigma_t| per trial: the spread the exploration term acts on
                     "spread": [float(np.mean(r.pred_logdet)) for r in ctrl
                                if r.pred_logdet is not None],
+                    # the two sums J weighs against each other, per controlled trial
+                    "sum_logdet": [float(np.sum(r.pred_logdet)) for r in ctrl
+                                   if r.pred_logdet is not None],
+                    "sum_pred_cost": [float(np.sum(r.pred_cost)) for r in ctrl],
                 })
     return rows
 
@@ -103,6 +107,12 @@ def _present(rows: list[dict]) -> list[str]:
 def _config_of(cfg: dict) -> LearnerConfig:
     known = {f.name for f in dataclasses.fields(LearnerConfig)}
     return LearnerConfig(**{k: v for k, v in cfg.items() if k in known})
+
+
+def _median_all(lists) -> float | None:
+    """Median over every entry of every list (e.g. all trials of all runs)."""
+    vals = [v for vals in lists for v in vals if math.isfinite(v)]
+    return float(np.median(vals)) if vals else None
 
 
 def _censored(rows):
@@ -149,6 +159,9 @@ def tables(rows: list[dict]) -> dict:
                 "seeds": sorted(r["seed"] for r in m),
                 "spread": (float(np.median([np.mean(r["spread"]) for r in m if r["spread"]]))
                            if any(r["spread"] for r in m) else None),
+                "alpha": float(np.median([r["alpha"] for r in m])),
+                "sum_logdet": _median_all([r["sum_logdet"] for r in m]),
+                "sum_pred_cost": _median_all([r["sum_pred_cost"] for r in m]),
             }
         tests = {}
         base = {r["seed"]: r for r in srows if r["method"] == "pilco" and r["complete"]}
@@ -331,6 +344,19 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
             paper = f"{pt[0]} / {pt[1]}" if pt else ""
             lines.append(f"| {system} | {method} | {r['time_total_s']} | "
                          f"{r['time_per_trial_s']} | {paper} |")
+    lines += ["", "### Scale of the exploration term", "",
+              "J = sum_t E[c_t] -/+ alpha sum_t ln det Sigma_t; medians over all controlled "
+              "trials of all complete runs, H steps each. A decaying schedule lists "
+              "alpha_0.", "",
+              "| system | method | alpha | sum_t ln det Sigma_t | alpha x that | "
+              "sum_t E[c_t] |",
+              "|---|---|---|---|---|---|"]
+    for system, s in t.items():
+        for method, r in s["methods"].items():
+            sl, sc = r["sum_logdet"], r["sum_pred_cost"]
+            lines.append(f"| {system} | {method} | {r['alpha']:g} | "
+                         + (f"{sl:.0f} | {r['alpha'] * sl:.1f}" if sl is not None else "- | -")
+                         + (f" | {sc:.1f} |" if sc is not None else " | - |"))
     lines += ["", "### Paired comparison and verdict", ""]
     for system, s in t.items():
         lines.append(f"- **{system}**")
