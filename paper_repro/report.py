@@ -300,15 +300,21 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
     """One variant's section of REPRODUCTION.md; ``rel`` = results folder relative to it."""
     lines = [f"## Variant `{variant}`", "",
              "### Which runs are complete", "",
+             "Seeds are listed as not started where another method of the system ran them.",
+             "",
              "| system | method | complete runs | unfinished runs (trials done / budget) |",
              "|---|---|---|---|"]
     for system in SYSTEMS:
         srows = [r for r in rows if r["system"] == system]
+        if not srows:
+            lines.append(f"| {system} | (all) | 0 | not started |")
+        seeds = {r["seed"] for r in srows}
         for method in _present(srows):
             m = [r for r in srows if r["method"] == method]
             done = [r for r in m if r["complete"]]
             part = [f"seed {r['seed']}: {r['trials_done']}/{r['budget']}" for r in m
                     if not r["complete"]]
+            part += [f"seed {k}: not started" for k in sorted(seeds - {r["seed"] for r in m})]
             early = sum(r["stopped_early"] for r in done)
             note = f" ({early} ended {SYSTEMS[system].stop_after_success} trials after " \
                    "their first success)" if early else ""
