@@ -82,6 +82,18 @@ def collect(root: Path) -> list[dict]:
     return rows
 
 
+def _ranges(ks: list[int]) -> str:
+    """[0, 1, 2, 5] -> '0-2, 5'."""
+    out, i = [], 0
+    while i < len(ks):
+        j = i
+        while j + 1 < len(ks) and ks[j + 1] == ks[j] + 1:
+            j += 1
+        out.append(f"{ks[i]}-{ks[j]}" if j > i else f"{ks[i]}")
+        i = j + 1
+    return ", ".join(out)
+
+
 def _methods_in(folder: Path) -> list[str]:
     """Method folders present: METHODS order first, then the alpha sweeps by alpha."""
     if not folder.is_dir():
@@ -314,7 +326,8 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
             done = [r for r in m if r["complete"]]
             part = [f"seed {r['seed']}: {r['trials_done']}/{r['budget']}" for r in m
                     if not r["complete"]]
-            part += [f"seed {k}: not started" for k in sorted(seeds - {r["seed"] for r in m})]
+            missing = _ranges(sorted(seeds - {r["seed"] for r in m}))
+            part += [f"seeds {missing}: not started"] if missing else []
             early = sum(r["stopped_early"] for r in done)
             note = f" ({early} ended {SYSTEMS[system].stop_after_success} trials after " \
                    "their first success)" if early else ""
