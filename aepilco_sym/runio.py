@@ -91,8 +91,9 @@ def git_commit() -> str | None:
 _ENDING = ("trials", "stop_after_success")  # settings that only say when a run ends
 
 
-def open_run(out: Path, config: LearnerConfig) -> list[TrialRecord]:
-    """Prepare ``out`` for ``config``; return the trials already finished there.
+def open_run(out: Path, config: LearnerConfig, *, load: bool = True) -> list[TrialRecord]:
+    """Prepare ``out`` for ``config``; return the trials already finished there (an empty
+    list when ``load`` is False).
 
     A folder with another configuration (any setting but the number of trials or
     ``stop_after_success`` differs: those only say when the run ends) raises
@@ -120,7 +121,7 @@ def open_run(out: Path, config: LearnerConfig) -> list[TrialRecord]:
     out.mkdir(parents=True, exist_ok=True)
     payload = {"config": config.to_dict(), "versions": versions(), "git_commit": git_commit()}
     _atomic_write(cfg_path, json.dumps(payload, indent=2).encode())
-    return load_trials(out)
+    return load_trials(out) if load else []
 
 
 def save_trial(out: Path, rec: TrialRecord) -> None:

@@ -20,7 +20,7 @@ def run_to_folder(config: LearnerConfig, out: Path, *, plots: bool = True,
     before the next one starts. Returns all records. Raises runio.RunFolderError when ``out``
     holds another run or another process is running it."""
     out = Path(out)
-    runio.open_run(out, config)
+    runio.open_run(out, config, load=False)  # the trials are read under the lock
     with runio.run_lock(out):
         return _continue(config, out, plots, progress, on_record)
 
