@@ -7,7 +7,6 @@ prints a message and exits with code 2 before anything is written.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -133,8 +132,7 @@ def cmd_run(a, ap) -> int:
         if old["problem"] != a.system:
             ap.error(f"--resume {a.resume} holds a {old['problem']} run, not {a.system}")
         old["trials"] = max(old["trials"], a.trials)
-        known = {f.name for f in dataclasses.fields(LearnerConfig)}
-        config, out = LearnerConfig(**{k: v for k, v in old.items() if k in known}), a.resume
+        config, out = LearnerConfig.from_dict(old), a.resume
     else:
         config = _config_from_args(a, ap)
         out = a.out or Path("runs") / f"{a.system}-{a.method}-seed{a.seed}"

@@ -49,9 +49,9 @@ def _atomic_write(path: Path, data: bytes) -> None:
 @contextmanager
 def run_lock(out: Path):
     """Hold the run folder ``out`` exclusively while its run continues, so two processes
-    (two terminals, two grid runners) never write the same run. Raises RunFolderError at
-    once (RunBusyError) if another process holds it. The lock is the OS's (flock): it ends with the process,
-    so a crash leaves nothing stale."""
+    (two terminals, two grid runners) never write the same run. Raises RunBusyError at once
+    if another process holds it. The lock is the OS's (flock): it ends with the process, so
+    a crash leaves nothing stale."""
     if fcntl is None:
         yield
         return
@@ -112,7 +112,8 @@ def open_run(out: Path, config: LearnerConfig, *, load: bool = True) -> list[Tri
         # settings added after the folder was written take their defaults
         defaults = {f.name: f.default for f in dataclasses.fields(LearnerConfig)}
         old = {k: old.get(k, defaults.get(k)) for k in set(old) | set(new)}
-        diff = sorted(k for k in set(old) | set(new) if k not in _ENDING and old.get(k) != new.get(k))
+        diff = sorted(k for k in set(old) | set(new)
+                      if k not in _ENDING and old.get(k) != new.get(k))
         if diff:
             what = ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in diff)
             raise RunFolderError(f"{out} holds a different run ({what}); choose another --out")

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import json
 import math
 import os
@@ -59,7 +58,7 @@ def collect(root: Path) -> list[dict]:
                     "alpha": cfg["alpha"] if cfg["method"] == "aepilco" else 0.0,
                     "alpha_decay": cfg["alpha_decay"], "literal_sign": cfg["literal_sign"],
                     "budget": cfg["trials"], "trials_done": recs[-1].trial,
-                    "complete": _config_of(cfg).finished(recs),
+                    "complete": LearnerConfig.from_dict(cfg).finished(recs),
                     "stopped_early": recs[-1].trial < cfg["trials"],
                     "trials_to_success": first, "stayed_solved": stayed,
                     "distance": (float(np.linalg.norm(conv.pred_cost - conv.real_cost))
@@ -114,11 +113,6 @@ def _present(rows: list[dict]) -> list[str]:
         if r["method"] not in seen:
             seen.append(r["method"])
     return seen
-
-
-def _config_of(cfg: dict) -> LearnerConfig:
-    known = {f.name for f in dataclasses.fields(LearnerConfig)}
-    return LearnerConfig(**{k: v for k, v in cfg.items() if k in known})
 
 
 def _median_all(lists) -> float | None:
@@ -282,7 +276,7 @@ def figures(rows: list[dict], results: Path) -> list[str]:
             sweep.sort(key=lambda m: next(r["alpha"] for r in srows if r["method"] == m))
             panels.append(("fixed alpha", sweep))
         fig, axes = plt.subplots(1, len(panels), figsize=(7 * len(panels), 3.5), squeeze=False)
-        for ax, (title, methods) in zip(axes[0], panels):
+        for ax, (title, methods) in zip(axes[0], panels, strict=True):
             for method in methods:
                 curves = [r["tail_cost"] for r in srows
                           if r["method"] == method and r["tail_cost"] and r["complete"]]
@@ -415,8 +409,9 @@ def write_variant(rows: list[dict], variant: str, results: Path, md_path: Path) 
     results.mkdir(parents=True, exist_ok=True)
     t = tables(rows)
     with open(results / "runs.csv", "w", newline="") as f:
-        keys = ["system", "method", "seed", "alpha", "alpha_decay", "literal_sign", "budget", "trials_done", "complete",
-                "stopped_early", "trials_to_success", "stayed_solved", "distance", "time_total", "time_per_trial"]
+        keys = ["system", "method", "seed", "alpha", "alpha_decay", "literal_sign", "budget",
+                "trials_done", "complete", "stopped_early", "trials_to_success", "stayed_solved",
+                "distance", "time_total", "time_per_trial"]
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
