@@ -137,9 +137,10 @@ def cmd_run(a, ap) -> int:
         config = _config_from_args(a, ap)
         out = a.out or Path("runs") / f"{a.system}-{a.method}-seed{a.seed}"
     try:
-        history = runio.open_run(out, config)
+        runio.check_run(out, config)  # run_to_folder writes the folder, under its lock
     except runio.RunFolderError as exc:
         ap.error(str(exc))
+    history = runio.load_trials(out) if out.is_dir() else []
     problem = get_problem(config.problem)
     if history:
         print(f"{out}: resuming after trial {history[-1].trial}")

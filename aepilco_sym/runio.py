@@ -91,13 +91,12 @@ def git_commit() -> str | None:
 _ENDING = ("trials", "stop_after_success")  # settings that only say when a run ends
 
 
-def open_run(out: Path, config: LearnerConfig, *, load: bool = True) -> list[TrialRecord]:
-    """Prepare ``out`` for ``config``; return the trials already finished there (an empty
-    list when ``load`` is False).
+def check_run(out: Path, config: LearnerConfig) -> None:
+    """Raise RunFolderError unless ``out`` is free for ``config``'s run or holds that run.
 
     A folder with another configuration (any setting but the number of trials or
-    ``stop_after_success`` differs: those only say when the run ends) raises
-    RunFolderError naming the differing settings; nothing is touched then.
+    ``stop_after_success`` differs: those only say when the run ends) is refused with the
+    differing settings named. Touches nothing.
     """
     out = Path(out)
     cfg_path = out / CONFIG
@@ -117,11 +116,19 @@ def open_run(out: Path, config: LearnerConfig, *, load: bool = True) -> list[Tri
         if diff:
             what = ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in diff)
             raise RunFolderError(f"{out} holds a different run ({what}); choose another --out")
-    elif out.exists() and any(out.iterdir()):
+    elif out.exists() and any(p.name != LOCK for p in out.iterdir()):
         raise RunFolderError(f"--out {out} is not empty and holds no aepilco run")
+
+
+def open_run(out: Path, config: LearnerConfig, *, load: bool = True) -> list[TrialRecord]:
+    """Prepare ``out`` for ``config`` (check_run, then create it and write config.json);
+    return the trials already finished there (an empty list when ``load`` is False).
+    A process that goes on to run the trials calls this while holding ``run_lock(out)``."""
+    out = Path(out)
+    check_run(out, config)
     out.mkdir(parents=True, exist_ok=True)
     payload = {"config": config.to_dict(), "versions": versions(), "git_commit": git_commit()}
-    _atomic_write(cfg_path, json.dumps(payload, indent=2).encode())
+    _atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())
     return load_trials(out) if load else []
 
 

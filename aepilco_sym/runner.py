@@ -20,8 +20,10 @@ def run_to_folder(config: LearnerConfig, out: Path, *, plots: bool = True,
     before the next one starts. Returns all records. Raises runio.RunFolderError when ``out``
     holds another run or another process is running it."""
     out = Path(out)
-    runio.open_run(out, config, load=False)  # the trials are read under the lock
-    with runio.run_lock(out):
+    runio.check_run(out, config)  # refuse before creating anything
+    out.mkdir(parents=True, exist_ok=True)
+    with runio.run_lock(out):  # config and trials are written and read under the lock
+        runio.open_run(out, config, load=False)
         return _continue(config, out, plots, progress, on_record)
 
 

@@ -160,6 +160,8 @@ def test_a_run_in_use_is_refused(tmp_path):
         "import sys, time\nfrom aepilco_sym import runio\n"
         f"with runio.run_lock({str(out)!r}):\n    print('held', flush=True)\n"
         "    sys.stdin.readline()")], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    saved = json.loads((out / "config.json").read_text())
+    (out / "config.json").write_text(json.dumps(saved | {"marker": 1}))  # a rewrite drops it
     try:
         assert holder.stdout.readline().strip() == "held"
         with pytest.raises(runio.RunBusyError, match="another process"):
@@ -167,6 +169,7 @@ def test_a_run_in_use_is_refused(tmp_path):
         assert runner.run_task(cfg.to_dict(), str(out)) == {"out": str(out), "busy": True}
         assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--out", str(out)]) == 2
         assert not (out / "trials.jsonl").exists()
+        assert json.loads((out / "config.json").read_text())["marker"] == 1  # not rewritten
     finally:
         holder.communicate("\n", timeout=30)
     assert [r.trial for r in runner.run_to_folder(cfg, out, plots=False)] == [0, 1]
