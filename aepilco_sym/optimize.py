@@ -26,12 +26,20 @@ class OptimResult:
 
     theta: np.ndarray  # best parameters seen (n_params,)
     J: float  # objective at theta
-    history: list[float] = field(default_factory=list)  # J per evaluation (IPOPT: per iterate)
+    history: list[float] = field(default_factory=list)  # J per evaluation (IPOPT: per iterate);
+    # inf where J or its gradient was not finite
     status: str = ""  # solver's status text
     success: bool = False
     n_iter: int = 0
     n_eval: int = 0
     J0: float = float("nan")
+    n_failed: int = 0  # evaluations with a non-finite J or gradient (told to the solver as large)
+
+
+#: What the solver is told at a probe where J or dJ/dtheta is not finite (e.g. a far line-search
+#: step to log length-scales of -2000, where exp() overflows): this plus 1e4 |best J| with a
+#: zero gradient. L-BFGS-B backtracks from a large finite value; at +inf it ends the search.
+FAILED_PROBE_J = 1e10
 
 
 class _Tracker:
@@ -41,18 +49,24 @@ class _Tracker:
         self.fg, self.callback = fg, callback
         self.history: list[float] = []
         self.best_J, self.best_theta = np.inf, None
+        self.n_failed = 0
 
     def __call__(self, theta):
         J, g = self.fg(theta)
-        if not np.isfinite(J) or not np.all(np.isfinite(g)):
-            log.warning("non-finite objective or gradient at evaluation %d", len(self.history))
-            J = np.inf if not np.isfinite(J) else J
-            g = np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0)
-        self.history.append(float(J))
-        if J < self.best_J:
-            self.best_J, self.best_theta = float(J), np.array(theta, dtype=float, copy=True)
+        J = float(J)
+        failed = not np.isfinite(J) or not np.all(np.isfinite(g))
+        self.history.append(np.inf if failed else J)
+        if failed:
+            self.n_failed += 1
+            log.warning("non-finite objective or gradient at evaluation %d (max |theta| %.3g);"
+                        " reported as a large J so that the line search backs off",
+                        len(self.history), float(np.max(np.abs(theta))))
+            ref = 0.0 if not np.isfinite(self.best_J) else abs(self.best_J)
+            J, g = FAILED_PROBE_J + 1e4 * ref, np.zeros_like(g)
+        elif J < self.best_J:
+            self.best_J, self.best_theta = J, np.array(theta, dtype=float, copy=True)
         if self.callback is not None:
-            self.callback(len(self.history), float(J), self.best_J)
+            self.callback(len(self.history), J, self.best_J)
         return J, g
 
 
@@ -72,6 +86,9 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs", max_iter: int = 
     theta0 = np.asarray(theta0, float).copy()
     tr = _Tracker(objective.value_and_grad, callback)
     J0, _ = tr(theta0)
+    if tr.best_theta is None:
+        raise ValueError("the objective or its gradient is not finite at the initial "
+                         f"parameters (J = {tr.history[0]})")
     if method == "bfgs":
         res = minimize(tr, theta0, jac=True, method="L-BFGS-B",
                        options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
@@ -79,7 +96,8 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs", max_iter: int = 
     else:
         status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
     return OptimResult(theta=tr.best_theta, J=tr.best_J, history=tr.history, status=status,
-                       success=success, n_iter=nit, n_eval=len(tr.history), J0=J0)
+                       success=success, n_iter=nit, n_eval=len(tr.history), J0=J0,
+                       n_failed=tr.n_failed)
 
 
 class _IpoptIterates(ca.Callback):

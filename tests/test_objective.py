@@ -150,3 +150,30 @@ def test_bad_theta_and_moments_input(setup):
         obj.gp.predict_moments(np.zeros(6), S_bad)
     with pytest.raises(ValueError, match="positive semi-definite"):
         obj.gp.predict_moments(np.zeros(6), -np.eye(6))
+
+
+class _CliffObjective:
+    """sum_i sqrt(1 + (x_i - 3)^2), NaN beyond x_i > 10: far from its minimum the gradient is
+    nearly constant, so L-BFGS-B's secant steps are long and probe the NaN region."""
+
+    n_params = 2
+
+    def value_and_grad(self, x):
+        d = np.asarray(x) - 3.0
+        if np.any(x > 10.0):
+            return np.nan, np.full(2, np.nan)
+        r = np.sqrt(1.0 + d * d)
+        return float(r.sum()), d / r
+
+
+def test_a_non_finite_probe_makes_the_line_search_back_off_not_stop():
+    res = optimize_policy(_CliffObjective(), np.full(2, -20.0), max_iter=100)
+    assert res.n_failed >= 1  # the cliff was probed ...
+    assert np.inf in res.history
+    assert np.allclose(res.theta, 3.0, atol=1e-3)  # ... and the search went on to the minimum
+    assert res.J == min(res.history)
+
+
+def test_a_non_finite_start_is_a_clear_error():
+    with pytest.raises(ValueError, match="not finite at the initial parameters"):
+        optimize_policy(_CliffObjective(), np.full(2, 11.0))
