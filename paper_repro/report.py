@@ -77,8 +77,26 @@ def collect(root: Path) -> list[dict]:
                     "sum_logdet": [float(np.sum(r.pred_logdet)) for r in ctrl
                                    if r.pred_logdet is not None],
                     "sum_pred_cost": [float(np.sum(r.pred_cost)) for r in ctrl],
+                    "search_end": [search_end(r.opt_status) for r in ctrl],
+                    "search_evals": [r.opt_evals for r in ctrl],
                 })
     return rows
+
+
+#: How one policy search ended, from the solver's status text (L-BFGS-B's words; IPOPT's).
+SEARCH_ENDS = ("iteration limit", "converged", "line search failed", "other")
+
+
+def search_end(status: str) -> str:
+    """Classify an optimiser status into one of SEARCH_ENDS."""
+    s = status.upper()
+    if "ITERATIONS REACHED" in s or "MAXIMUM_ITERATIONS" in s:
+        return "iteration limit"
+    if s.startswith("CONVERGENCE") or "SOLVE_SUCCEEDED" in s or "ACCEPTABLE" in s:
+        return "converged"
+    if s.startswith("ABNORMAL") or "RESTORATION" in s or "ERROR_IN_STEP" in s:
+        return "line search failed"
+    return "other"
 
 
 def _ranges(ks: list[int]) -> str:
@@ -168,6 +186,9 @@ def tables(rows: list[dict]) -> dict:
                 "alpha": float(np.median([r["alpha"] for r in m])),
                 "sum_logdet": _median_all([r["sum_logdet"] for r in m]),
                 "sum_pred_cost": _median_all([r["sum_pred_cost"] for r in m]),
+                "search_end": {e: float(np.mean([x == e for r in m for x in r["search_end"]]))
+                               for e in SEARCH_ENDS},
+                "search_evals": float(np.median([x for r in m for x in r["search_evals"]])),
             }
         tests = {}
         base = {r["seed"]: r for r in srows if r["method"] == "pilco" and r["complete"]}
@@ -198,11 +219,13 @@ def verdict(system: str, t: dict) -> list[str]:
         diff, p = r["median_pilco_minus_method"], r["wilcoxon_p"]
         if p < 0.05:
             how = "fewer" if diff > 0 else "more"
-            words.append(f"{method} needs {how} trials than PILCO (median paired difference "
-                         f"{diff:+g}, Wilcoxon p = {p:.3g}, {r['pairs']} seeds)")
+            words.append(f"{method} needs {how} trials than PILCO (median paired "
+                         f"difference, method - PILCO: {0.0 - diff:+g} trials; Wilcoxon p = "
+                         f"{p:.3g}, {r['pairs']} seeds)")
         else:
             words.append(f"{method}: no significant difference from PILCO (median paired "
-                         f"difference {diff:+g}, p = {p:.3g}, {r['pairs']} seeds)")
+                         f"difference, method - PILCO: {0.0 - diff:+g} trials; p = {p:.3g}, "
+                         f"{r['pairs']} seeds)")
     if t["decay_alpha_1"] < 1e-30:  # below any double's resolution next to the cost sum
         words.append(f"with omega = {t['omega']:g} the decaying alpha is "
                      f"{t['decay_alpha_1']:.3g} at trial 1 and smaller after, numerically "
@@ -370,6 +393,18 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
             lines.append(f"| {system} | {method} | {r['alpha']:g} | "
                          + (f"{sl:.0f} | {r['alpha'] * sl:.1f}" if sl is not None else "- | -")
                          + (f" | {sc:.1f} |" if sc is not None else " | - |"))
+    lines += ["", "### How the policy searches ended", "",
+              "Share of all controlled trials of complete runs. 'line search failed' is "
+              "L-BFGS-B's ABNORMAL_TERMINATION_IN_LNSRCH: no step along its direction lowered "
+              "J as the gradient predicted (a rough or non-finite J; paper_repro/NOTES.md).",
+              "", "| system | method | " + " | ".join(SEARCH_ENDS)
+              + " | evaluations per trial (median) |",
+              "|---|---|" + "---|" * (len(SEARCH_ENDS) + 1)]
+    for system, s in t.items():
+        for method, r in s["methods"].items():
+            lines.append(f"| {system} | {method} | "
+                         + " | ".join(f"{r['search_end'][e]:.0%}" for e in SEARCH_ENDS)
+                         + f" | {r['search_evals']:.0f} |")
     lines += ["", "### Paired comparison and verdict", ""]
     for system, s in t.items():
         lines.append(f"- **{system}**")

@@ -68,12 +68,24 @@ def test_quick_grid_on_dask_then_local_skip_and_report(tmp_path):
     summary = json.loads((results / "quick" / "summary.json").read_text())
     assert "cartpole" in summary["tables"]
     text = md.read_text()
-    for heading in ("Table 7 analog", "Table 6 analog", "Table 8 analog", "verdict"):
+    for heading in ("Table 7 analog", "Table 6 analog", "Table 8 analog", "verdict",
+                    "How the policy searches ended"):
         assert heading in text
     assert (results / "quick" / "fig3_cartpole.png").exists()
     assert "](results/quick/fig3_cartpole.png)" in text  # relative link from the markdown
     assert set(METHODS) >= {r["method"] for r in rows} - {"aepilco-fixed@0.05"}
     assert "| cartpole | aepilco-fixed@0.05 | 2 |" in text
+
+
+def test_search_end_classifies_the_solvers_words():
+    assert report.search_end("STOP: TOTAL NO. OF ITERATIONS REACHED LIMIT") == "iteration limit"
+    assert report.search_end("CONVERGENCE: RELATIVE REDUCTION OF F <= FACTR*EPSMCH") == \
+        "converged"
+    assert report.search_end("ABNORMAL_TERMINATION_IN_LNSRCH") == "line search failed"
+    assert report.search_end("ABNORMAL: ") == "line search failed"  # scipy >= 1.15's text
+    assert report.search_end("Maximum_Iterations_Exceeded") == "iteration limit"  # IPOPT
+    assert report.search_end("Solve_Succeeded") == "converged"
+    assert report.search_end("random") == "other"
 
 
 def test_decaying_alpha_with_the_papers_omegas_is_pilco():
