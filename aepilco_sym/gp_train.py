@@ -32,6 +32,8 @@ from scipy.linalg import cho_solve, solve_triangular
 from scipy.linalg.lapack import dpotrf, dpotri
 from scipy.optimize import minimize
 
+from .optimize import failed_probe
+
 __all__ = [
     "GPTrainSettings",
     "neg_log_marglik",
@@ -331,8 +333,7 @@ class _BestTracker:
         self.best_x = None
 
     def _fail(self, x):
-        ref = 0.0 if self.best_x is None else abs(self.best_val)
-        return 1e10 + 1e4 * ref, np.zeros_like(x)
+        return failed_probe(self.best_val, x)
 
     def __call__(self, x):
         try:

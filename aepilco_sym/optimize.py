@@ -36,10 +36,13 @@ class OptimResult:
     n_failed: int = 0  # evaluations with a non-finite J or gradient (told to the solver as large)
 
 
-#: What the solver is told at a probe where J or dJ/dtheta is not finite (e.g. a far line-search
-#: step to log length-scales of -2000, where exp() overflows): this plus 1e4 |best J| with a
-#: zero gradient. L-BFGS-B backtracks from a large finite value; at +inf it ends the search.
-FAILED_PROBE_J = 1e10
+def failed_probe(best: float, x: np.ndarray) -> tuple[float, np.ndarray]:
+    """What L-BFGS-B is told at a probe where the objective or its gradient is not finite
+    (e.g. a far line-search step to log length-scales of -2000, where exp() overflows):
+    1e10 + 1e4 |best| (0 before any finite value) with a zero gradient. L-BFGS-B backtracks
+    from a large finite value; at +inf it ends the whole search."""
+    ref = abs(best) if np.isfinite(best) else 0.0
+    return 1e10 + 1e4 * ref, np.zeros_like(x, dtype=float)
 
 
 class _Tracker:
@@ -61,8 +64,7 @@ class _Tracker:
             log.warning("non-finite objective or gradient at evaluation %d (max |theta| %.3g);"
                         " reported as a large J so that the line search backs off",
                         len(self.history), float(np.max(np.abs(theta))))
-            ref = 0.0 if not np.isfinite(self.best_J) else abs(self.best_J)
-            J, g = FAILED_PROBE_J + 1e4 * ref, np.zeros_like(g)
+            J, g = failed_probe(self.best_J, theta)
         elif J < self.best_J:
             self.best_J, self.best_theta = J, np.array(theta, dtype=float, copy=True)
         if self.callback is not None:
