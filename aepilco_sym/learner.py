@@ -172,6 +172,8 @@ class TrialRecord:
     Xu: np.ndarray | None = None  # FITC inducing inputs, if sparse
     theta: np.ndarray | None = None  # policy parameters run in this trial
     pred_logdet: np.ndarray | None = None  # (H,) predicted ln|Sigma_t|, t = 1..H
+    opt_failed: int | None = None  # policy-search evaluations with a non-finite J or gradient
+    # (None: not recorded, runs saved before this field existed)
 
     def summary(self) -> dict:
         """JSON-friendly scalars and short vectors (no rollouts)."""
@@ -268,7 +270,8 @@ def learn(config: LearnerConfig, history: Sequence[TrialRecord] = (),
         rec = TrialRecord(k, len(X), alpha, t_gp, t_opt, t_roll, res.status, res.n_iter,
                           res.n_eval, res.J0, res.J, parts["Ec"],
                           np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
-                          rule(real), [roll], hyp, Xu, theta, parts["logdet"])
+                          rule(real), [roll], hyp, Xu, theta, parts["logdet"],
+                          opt_failed=res.n_failed)
         rollouts.append(roll)
         history.append(rec)
         log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)

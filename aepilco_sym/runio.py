@@ -171,6 +171,7 @@ def load_trials(out: Path) -> list[TrialRecord]:
                                        "J0", "J", "success")}
         fields["J0"], fields["J"] = (float("nan") if v is None else v
                                      for v in (fields["J0"], fields["J"]))
+        fields["opt_failed"] = meta.get("opt_failed")  # absent in older run folders
         recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
                                 pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
                                 final_state=arr["final_state"], rollouts=rolls,

@@ -79,6 +79,7 @@ def collect(root: Path) -> list[dict]:
                     "sum_pred_cost": [float(np.sum(r.pred_cost)) for r in ctrl],
                     "search_end": [search_end(r.opt_status) for r in ctrl],
                     "search_evals": [r.opt_evals for r in ctrl],
+                    "search_failed": [r.opt_failed for r in ctrl],  # None: not recorded
                 })
     return rows
 
@@ -139,6 +140,13 @@ def _median_all(lists) -> float | None:
     return float(np.median(vals)) if vals else None
 
 
+def _share_failed(counts) -> float | None:
+    """Share of searches with a non-finite probe; None if any run predates the record."""
+    if not counts or any(c is None for c in counts):
+        return None
+    return float(np.mean([c > 0 for c in counts]))
+
+
 def _censored(rows):
     return np.array([r["trials_to_success"] if r["trials_to_success"] is not None
                      else r["budget"] + 1 for r in rows], float)
@@ -189,6 +197,7 @@ def tables(rows: list[dict]) -> dict:
                 "search_end": {e: float(np.mean([x == e for r in m for x in r["search_end"]]))
                                for e in SEARCH_ENDS},
                 "search_evals": float(np.median([x for r in m for x in r["search_evals"]])),
+                "search_failed": _share_failed([x for r in m for x in r["search_failed"]]),
             }
         tests = {}
         base = {r["seed"]: r for r in srows if r["method"] == "pilco" and r["complete"]}
@@ -396,15 +405,19 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
     lines += ["", "### How the policy searches ended", "",
               "Share of all controlled trials of complete runs. 'line search failed' is "
               "L-BFGS-B's ABNORMAL_TERMINATION_IN_LNSRCH: no step along its direction lowered "
-              "J as the gradient predicted (a rough or non-finite J; paper_repro/NOTES.md).",
+              "J as the gradient predicted (a rough or non-finite J; paper_repro/NOTES.md). "
+              "'non-finite probe': searches with at least one evaluation where J or its "
+              "gradient was not finite ('-': runs saved before that was recorded).",
               "", "| system | method | " + " | ".join(SEARCH_ENDS)
-              + " | evaluations per trial (median) |",
-              "|---|---|" + "---|" * (len(SEARCH_ENDS) + 1)]
+              + " | evaluations per trial (median) | non-finite probe |",
+              "|---|---|" + "---|" * (len(SEARCH_ENDS) + 2)]
     for system, s in t.items():
         for method, r in s["methods"].items():
             lines.append(f"| {system} | {method} | "
                          + " | ".join(f"{r['search_end'][e]:.0%}" for e in SEARCH_ENDS)
-                         + f" | {r['search_evals']:.0f} |")
+                         + f" | {r['search_evals']:.0f} | "
+                         + ("-" if r["search_failed"] is None else f"{r['search_failed']:.0%}")
+                         + " |")
     lines += ["", "### Paired comparison and verdict", ""]
     for system, s in t.items():
         lines.append(f"- **{system}**")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 
 import pytest
 
@@ -75,6 +76,8 @@ def test_quick_grid_on_dask_then_local_skip_and_report(tmp_path):
     assert "](results/quick/fig3_cartpole.png)" in text  # relative link from the markdown
     assert set(METHODS) >= {r["method"] for r in rows} - {"aepilco-fixed@0.05"}
     assert "| cartpole | aepilco-fixed@0.05 | 2 |" in text
+    # how the searches ended, with the non-finite probes recorded (none in these runs)
+    assert re.search(r"\| cartpole \| pilco \|( \d+% \|){4} \d+ \| 0% \|", text)
 
 
 def test_search_end_classifies_the_solvers_words():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -60,3 +62,17 @@ def test_roughness_report_on_a_smooth_objective(saved_run, capsys):
     for _, noise, slope, fd in rows:  # a small, well-conditioned run: exact slopes, no noise
         assert float(noise) < 1e-8
         assert float(slope) == pytest.approx(float(fd), rel=1e-4, abs=1e-8)
+
+
+def test_failed_probes_are_recorded_and_old_folders_read_as_unknown(saved_run, tmp_path):
+    import shutil
+
+    out, _ = saved_run
+    assert [r.opt_failed for r in runio.load_trials(out)] == [None, 0, 0]  # 0: none failed
+    old = tmp_path / "old"
+    shutil.copytree(out, old)
+    lines = (old / "trials.jsonl").read_text().splitlines()
+    stripped = [json.dumps({k: v for k, v in json.loads(ln).items() if k != "opt_failed"})
+                for ln in lines]
+    (old / "trials.jsonl").write_text("\n".join(stripped) + "\n")
+    assert [r.opt_failed for r in runio.load_trials(old)] == [None, None, None]
