@@ -236,8 +236,9 @@ def verdict(system: str, t: dict) -> list[str]:
                          f"difference, method - PILCO: {0.0 - diff:+g} trials; p = {p:.3g}, "
                          f"{r['pairs']} seeds)")
     if t["decay_alpha_1"] < 1e-30:  # below any double's resolution next to the cost sum
-        words.append(f"with omega = {t['omega']:g} the decaying alpha is "
-                     f"{t['decay_alpha_1']:.3g} at trial 1 and smaller after, numerically "
+        size = (f"is {t['decay_alpha_1']:.3g} at trial 1 and smaller after"
+                if t["decay_alpha_1"] > 0 else "underflows to 0 from trial 1")
+        words.append(f"with omega = {t['omega']:g} the decaying alpha {size}, numerically "
                      "zero: aepilco-decay is PILCO here (J and its gradient are bit-identical "
                      "to PILCO's, paper_repro/NOTES.md)")
     meth = t["methods"]

@@ -113,3 +113,13 @@ def test_decaying_alpha_with_the_papers_omegas_is_pilco():
     J, g = make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=5, H=10,
                           alpha=1e-9).value_and_grad(theta)
     assert J != J0 and not np.array_equal(g, g0)
+
+
+def test_verdict_names_an_underflowed_decaying_alpha():
+    def words(alpha_1):
+        t = {"paired": {}, "decay_alpha_1": alpha_1, "omega": 1000.0, "methods": {}}
+        return " ".join(report.verdict("cart_double_pendulum", t))
+
+    assert "underflows to 0 from trial 1" in words(0.0)
+    assert "is 3.72e-45 at trial 1" in words(3.72e-45)
+    assert "PILCO here" not in words(0.1)  # a usable alpha gets no such sentence
