@@ -308,11 +308,15 @@ def figures(rows: list[dict], results: Path) -> list[str]:
         if any("@" in m for m in sweep):
             sweep.sort(key=lambda m: next(r["alpha"] for r in srows if r["method"] == m))
             panels.append(("fixed alpha", sweep))
+        tails = {m: [r["tail_cost"] for r in srows
+                     if r["method"] == m and r["tail_cost"] and r["complete"]]
+                 for m in _present(srows)}
+        if not any(tails.values()):  # no complete run yet: no figure rather than empty axes
+            continue
         fig, axes = plt.subplots(1, len(panels), figsize=(7 * len(panels), 3.5), squeeze=False)
         for ax, (title, methods) in zip(axes[0], panels, strict=True):
             for method in methods:
-                curves = [r["tail_cost"] for r in srows
-                          if r["method"] == method and r["tail_cost"] and r["complete"]]
+                curves = tails[method]
                 if not curves:
                     continue
                 alpha = next(r["alpha"] for r in srows if r["method"] == method)
@@ -424,7 +428,11 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
         lines.append(f"- **{system}**")
         lines += [f"  - {w}." for w in verdict(system, s)]
     if figs:
-        lines += ["", "### Figures", ""] + [f"![{f}]({rel}/{f})" for f in figs]
+        lines += ["", "### Figures", "",
+                  "Figure 3 analogs use complete runs only. Thin lines are single runs; the bold "
+                  "mean covers only the trials every run reached, since runs may end a few "
+                  "trials after their first success.", ""]
+        lines += [f"![{f}]({rel}/{f})" for f in figs]
     return "\n".join(lines) + "\n"
 
 
