@@ -210,9 +210,9 @@ def tables(rows: list[dict]) -> dict:
                 continue
             a = _censored([base[s] for s in seeds])
             b = _censored([other[s] for s in seeds])
-            d = a - b
+            d = b - a  # method - PILCO: negative means the method needed fewer trials
             p = 1.0 if np.all(d == 0) else float(wilcoxon(a, b).pvalue)
-            tests[method] = {"pairs": len(seeds), "median_pilco_minus_method": float(np.median(d)),
+            tests[method] = {"pairs": len(seeds), "median_method_minus_pilco": float(np.median(d)),
                              "wilcoxon_p": p}
         out[system] = {"methods": per, "paired": tests, "paper_trials": setup.paper_trials,
                        "decay_alpha_1": make_config(system, "aepilco-decay", 0).alpha_at(1),
@@ -225,15 +225,15 @@ def verdict(system: str, t: dict) -> list[str]:
     """Plain words per system from the paired tests, one sentence per finding."""
     words = []
     for method, r in t["paired"].items():
-        diff, p = r["median_pilco_minus_method"], r["wilcoxon_p"]
+        diff, p = r["median_method_minus_pilco"], r["wilcoxon_p"]
         if p < 0.05:
-            how = "fewer" if diff > 0 else "more"
+            how = "fewer" if diff < 0 else "more" if diff > 0 else "a different number of"
             words.append(f"{method} needs {how} trials than PILCO (median paired "
-                         f"difference, method - PILCO: {0.0 - diff:+g} trials; Wilcoxon p = "
+                         f"difference, method - PILCO: {diff:+g} trials; Wilcoxon p = "
                          f"{p:.3g}, {r['pairs']} seeds)")
         else:
             words.append(f"{method}: no significant difference from PILCO (median paired "
-                         f"difference, method - PILCO: {0.0 - diff:+g} trials; p = {p:.3g}, "
+                         f"difference, method - PILCO: {diff:+g} trials; p = {p:.3g}, "
                          f"{r['pairs']} seeds)")
     if t["decay_alpha_1"] < 1e-30:  # below any double's resolution next to the cost sum
         size = (f"is {t['decay_alpha_1']:.3g} at trial 1 and smaller after"

@@ -123,3 +123,16 @@ def test_verdict_names_an_underflowed_decaying_alpha():
     assert "underflows to 0 from trial 1" in words(0.0)
     assert "is 3.72e-45 at trial 1" in words(3.72e-45)
     assert "PILCO here" not in words(0.1)  # a usable alpha gets no such sentence
+
+
+def test_verdict_direction_follows_method_minus_pilco():
+    def words(diff, p):
+        t = {"paired": {"aepilco-fixed": {"pairs": 10, "median_method_minus_pilco": diff,
+                                          "wilcoxon_p": p}},
+             "decay_alpha_1": 0.1, "omega": 0.2, "methods": {}}
+        return " ".join(report.verdict("cartpole", t))
+
+    assert "needs more trials than PILCO" in words(12.0, 0.004)
+    assert "method - PILCO: +12 trials" in words(12.0, 0.004)
+    assert "needs fewer trials than PILCO" in words(-3.0, 0.01)
+    assert "no significant difference" in words(-3.0, 0.2)
