@@ -24,6 +24,7 @@ import csv
 import json
 import math
 import os
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +39,38 @@ RESULTS = Path(__file__).parent / "results"
 MARKDOWN = Path(__file__).parent.parent / "REPRODUCTION.md"
 
 
-def collect(root: Path) -> list[dict]:
+@dataclass(frozen=True)
+class RunRow:
+    """One run folder's results; field order is runs.csv's column order (then the rest)."""
+
+    system: str  # system name, a key of configs.SYSTEMS
+    method: str  # method folder name, e.g. "aepilco-fixed" or "aepilco-fixed@0.05"
+    seed: int  # the run's seed (shared across methods: comparisons are paired)
+    alpha: float  # exploration weight alpha_0 from the config; 0.0 for PILCO
+    alpha_decay: float | None  # omega of the decaying schedule; None for a fixed alpha
+    literal_sign: bool  # Eq. 12 as printed (+ alpha sum ln|Sigma|) instead of rewarding entropy
+    budget: int  # controlled trials the config allows
+    trials_done: int  # last finished trial
+    complete: bool  # the run is over (LearnerConfig.finished)
+    stopped_early: bool  # ended before the budget (stop_after_success)
+    trials_to_success: int | None  # first successful controlled trial; None if none
+    stayed_solved: bool  # every trial from the first success on succeeded too
+    distance: float | None  # norm of predicted - real cost at the convergent trial
+    time_total: float  # wall time (s) of the controlled trials up to the convergent one
+    time_per_trial: float | None  # mean wall time (s) per controlled trial; None if none
+    tail_cost: tuple[float, ...]  # per controlled trial: mean real cost of its last steps
+    conv_pred: tuple[float, ...] | None  # predicted E[c_t] of the convergent trial
+    conv_real: tuple[float, ...] | None  # real c_t of the convergent trial
+    alpha_per_trial: tuple[float, ...]  # alpha used in each controlled trial
+    spread: tuple[float, ...]  # per trial: mean predicted ln|Sigma_t| (what exploration acts on)
+    sum_logdet: tuple[float, ...]  # per trial: sum_t ln|Sigma_t|, one of the two sums J weighs
+    sum_pred_cost: tuple[float, ...]  # per trial: sum_t E[c_t], the other one
+    search_end: tuple[str, ...]  # per trial: how the policy search ended (SEARCH_ENDS)
+    search_evals: tuple[int, ...]  # per trial: objective evaluations of the policy search
+    search_failed: tuple[int | None, ...]  # per trial: non-finite probes; None: not recorded
+
+
+def collect(root: Path) -> list[RunRow]:
     """One row per run folder under root/<system>/<method>/seed<k>."""
     rows = []
     for system in SYSTEMS:
@@ -53,34 +85,32 @@ def collect(root: Path) -> list[dict]:
                 conv = next((r for r in ctrl if r.trial == first), None)
                 upto = [r for r in ctrl if first is None or r.trial <= first]
                 tail = SYSTEMS[system].tail_steps
-                rows.append({
-                    "system": system, "method": method, "seed": cfg["seed"],
-                    "alpha": cfg["alpha"] if cfg["method"] == "aepilco" else 0.0,
-                    "alpha_decay": cfg["alpha_decay"], "literal_sign": cfg["literal_sign"],
-                    "budget": cfg["trials"], "trials_done": recs[-1].trial,
-                    "complete": LearnerConfig.from_dict(cfg).finished(recs),
-                    "stopped_early": recs[-1].trial < cfg["trials"],
-                    "trials_to_success": first, "stayed_solved": stayed,
-                    "distance": (float(np.linalg.norm(conv.pred_cost - conv.real_cost))
-                                 if conv is not None else None),
-                    "time_total": float(sum(r.t_gp + r.t_opt + r.t_rollout for r in upto)),
-                    "time_per_trial": float(np.mean([r.t_gp + r.t_opt + r.t_rollout
-                                                     for r in ctrl])) if ctrl else None,
-                    "tail_cost": [float(np.mean(r.real_cost[-tail:])) for r in ctrl],
-                    "conv_pred": conv.pred_cost.tolist() if conv is not None else None,
-                    "conv_real": conv.real_cost.tolist() if conv is not None else None,
-                    "alpha_per_trial": [r.alpha for r in ctrl],
-                    # mean predicted ln|Sigma_t| per trial: the spread the exploration term acts on
-                    "spread": [float(np.mean(r.pred_logdet)) for r in ctrl
-                               if r.pred_logdet is not None],
-                    # the two sums J weighs against each other, per controlled trial
-                    "sum_logdet": [float(np.sum(r.pred_logdet)) for r in ctrl
-                                   if r.pred_logdet is not None],
-                    "sum_pred_cost": [float(np.sum(r.pred_cost)) for r in ctrl],
-                    "search_end": [search_end(r.opt_status) for r in ctrl],
-                    "search_evals": [r.opt_evals for r in ctrl],
-                    "search_failed": [r.opt_failed for r in ctrl],  # None: not recorded
-                })
+                rows.append(RunRow(
+                    system=system, method=method, seed=cfg["seed"],
+                    alpha=cfg["alpha"] if cfg["method"] == "aepilco" else 0.0,
+                    alpha_decay=cfg["alpha_decay"], literal_sign=cfg["literal_sign"],
+                    budget=cfg["trials"], trials_done=recs[-1].trial,
+                    complete=LearnerConfig.from_dict(cfg).finished(recs),
+                    stopped_early=recs[-1].trial < cfg["trials"],
+                    trials_to_success=first, stayed_solved=stayed,
+                    distance=(float(np.linalg.norm(conv.pred_cost - conv.real_cost))
+                              if conv is not None else None),
+                    time_total=float(sum(r.t_gp + r.t_opt + r.t_rollout for r in upto)),
+                    time_per_trial=float(np.mean([r.t_gp + r.t_opt + r.t_rollout
+                                                  for r in ctrl])) if ctrl else None,
+                    tail_cost=tuple(float(np.mean(r.real_cost[-tail:])) for r in ctrl),
+                    conv_pred=tuple(conv.pred_cost.tolist()) if conv is not None else None,
+                    conv_real=tuple(conv.real_cost.tolist()) if conv is not None else None,
+                    alpha_per_trial=tuple(r.alpha for r in ctrl),
+                    spread=tuple(float(np.mean(r.pred_logdet)) for r in ctrl
+                                 if r.pred_logdet is not None),
+                    sum_logdet=tuple(float(np.sum(r.pred_logdet)) for r in ctrl
+                                     if r.pred_logdet is not None),
+                    sum_pred_cost=tuple(float(np.sum(r.pred_cost)) for r in ctrl),
+                    search_end=tuple(search_end(r.opt_status) for r in ctrl),
+                    search_evals=tuple(r.opt_evals for r in ctrl),
+                    search_failed=tuple(r.opt_failed for r in ctrl),
+                ))
     return rows
 
 
@@ -126,11 +156,11 @@ def _methods_in(folder: Path) -> list[str]:
     return [m for m in METHODS if m in found] + [n for (b, a), n in sorted(sweeps)]
 
 
-def _present(rows: list[dict]) -> list[str]:
+def _present(rows: list[RunRow]) -> list[str]:
     seen = []
     for r in rows:
-        if r["method"] not in seen:
-            seen.append(r["method"])
+        if r.method not in seen:
+            seen.append(r.method)
     return seen
 
 
@@ -148,8 +178,8 @@ def _share_failed(counts) -> float | None:
 
 
 def _censored(rows):
-    return np.array([r["trials_to_success"] if r["trials_to_success"] is not None
-                     else r["budget"] + 1 for r in rows], float)
+    return np.array([r.trials_to_success if r.trials_to_success is not None
+                     else r.budget + 1 for r in rows], float)
 
 
 def _med_iqr(x: np.ndarray, budget: int, fmt: str = "g") -> str:
@@ -163,48 +193,48 @@ def _med_iqr(x: np.ndarray, budget: int, fmt: str = "g") -> str:
     return f"{f(med)} [{f(q1)}, {f(q3)}]"
 
 
-def tables(rows: list[dict]) -> dict:
+def tables(rows: list[RunRow]) -> dict:
     """Table 7/6/8 analogs and paired tests, per system and method."""
     from scipy.stats import wilcoxon
 
     out = {}
     for system, setup in SYSTEMS.items():
-        srows = [r for r in rows if r["system"] == system]
+        srows = [r for r in rows if r.system == system]
         if not srows:
             continue
         per = {}
         for method in _present(srows):
-            m = [r for r in srows if r["method"] == method and r["complete"]]
+            m = [r for r in srows if r.method == method and r.complete]
             if not m:
                 continue
-            budget = m[0]["budget"]
+            budget = m[0].budget
             tts = _censored(m)
-            dist = [r["distance"] for r in m if r["distance"] is not None]
-            tot = [r["time_total"] for r in m if r["trials_to_success"] is not None]
+            dist = [r.distance for r in m if r.distance is not None]
+            tot = [r.time_total for r in m if r.trials_to_success is not None]
             per[method] = {
                 "runs": len(m), "budget": budget,
-                "success_rate": float(np.mean([r["trials_to_success"] is not None for r in m])),
+                "success_rate": float(np.mean([r.trials_to_success is not None for r in m])),
                 "trials_to_success": _med_iqr(tts, budget),
                 "distance": _med_iqr(np.array(dist), 10**9, ".3f") if dist else "-",
                 "time_total_s": f"{np.median(tot):.0f}" if tot else "-",
-                "time_per_trial_s": f"{np.median([r['time_per_trial'] for r in m]):.1f}",
-                "seeds": sorted(r["seed"] for r in m),
-                "spread": (float(np.median([np.mean(r["spread"]) for r in m if r["spread"]]))
-                           if any(r["spread"] for r in m) else None),
-                "alpha": float(np.median([r["alpha"] for r in m])),
-                "sum_logdet": _median_all([r["sum_logdet"] for r in m]),
-                "sum_pred_cost": _median_all([r["sum_pred_cost"] for r in m]),
-                "search_end": {e: float(np.mean([x == e for r in m for x in r["search_end"]]))
+                "time_per_trial_s": f"{np.median([r.time_per_trial for r in m]):.1f}",
+                "seeds": sorted(r.seed for r in m),
+                "spread": (float(np.median([np.mean(r.spread) for r in m if r.spread]))
+                           if any(r.spread for r in m) else None),
+                "alpha": float(np.median([r.alpha for r in m])),
+                "sum_logdet": _median_all([r.sum_logdet for r in m]),
+                "sum_pred_cost": _median_all([r.sum_pred_cost for r in m]),
+                "search_end": {e: float(np.mean([x == e for r in m for x in r.search_end]))
                                for e in SEARCH_ENDS},
-                "search_evals": float(np.median([x for r in m for x in r["search_evals"]])),
-                "search_failed": _share_failed([x for r in m for x in r["search_failed"]]),
+                "search_evals": float(np.median([x for r in m for x in r.search_evals])),
+                "search_failed": _share_failed([x for r in m for x in r.search_failed]),
             }
         tests = {}
-        base = {r["seed"]: r for r in srows if r["method"] == "pilco" and r["complete"]}
+        base = {r.seed: r for r in srows if r.method == "pilco" and r.complete}
         for method in _present(srows):
             if method == "pilco":
                 continue
-            other = {r["seed"]: r for r in srows if r["method"] == method and r["complete"]}
+            other = {r.seed: r for r in srows if r.method == method and r.complete}
             seeds = sorted(set(base) & set(other))
             if len(seeds) < 2:
                 continue
@@ -275,7 +305,7 @@ def _tail_curves(ax, curves, label):
         ax.plot(np.arange(1, len(c) + 1), c, "-", lw=0.6, alpha=0.3, color=line.get_color())
 
 
-def figures(rows: list[dict], results: Path) -> list[str]:
+def figures(rows: list[RunRow], results: Path) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -283,20 +313,20 @@ def figures(rows: list[dict], results: Path) -> list[str]:
 
     made = []
     for system, setup in SYSTEMS.items():
-        srows = [r for r in rows if r["system"] == system]
+        srows = [r for r in rows if r.system == system]
         if not srows:
             continue
         # Figure 2 analog: the first seed where both PILCO and AEPILCO (fixed) converged
-        pil = {r["seed"]: r for r in srows if r["method"] == "pilco" and r["conv_pred"]}
-        aep = {r["seed"]: r for r in srows if r["method"] == "aepilco-fixed" and r["conv_pred"]}
+        pil = {r.seed: r for r in srows if r.method == "pilco" and r.conv_pred}
+        aep = {r.seed: r for r in srows if r.method == "aepilco-fixed" and r.conv_pred}
         both = sorted(set(pil) & set(aep))
         if both:
             s = both[0]
             fig, ax = plt.subplots(figsize=(7, 3.5))
             for r, mk, name in ((pil[s], "o", "PILCO"), (aep[s], "s", "AEPILCO")):
-                t = np.arange(1, len(r["conv_real"]) + 1)
-                ax.plot(t, r["conv_pred"], f"-{mk}", ms=3, label=f"{name} predicted")
-                ax.plot(t, r["conv_real"], f"--{mk}", ms=3, label=f"{name} real")
+                t = np.arange(1, len(r.conv_real) + 1)
+                ax.plot(t, r.conv_pred, f"-{mk}", ms=3, label=f"{name} predicted")
+                ax.plot(t, r.conv_real, f"--{mk}", ms=3, label=f"{name} real")
             ax.set(xlabel="step", ylabel="cost", title=f"{system}: convergent trial, seed {s}")
             ax.legend(fontsize=8)
             made.append(_save(fig, results / f"fig2_{system}.png"))
@@ -306,10 +336,10 @@ def figures(rows: list[dict], results: Path) -> list[str]:
                  (m.startswith("aepilco-fixed") and "literal" not in m)]
         panels = [("methods", [m for m in _present(srows) if "@" not in m])]
         if any("@" in m for m in sweep):
-            sweep.sort(key=lambda m: next(r["alpha"] for r in srows if r["method"] == m))
+            sweep.sort(key=lambda m: next(r.alpha for r in srows if r.method == m))
             panels.append(("fixed alpha", sweep))
-        tails = {m: [r["tail_cost"] for r in srows
-                     if r["method"] == m and r["tail_cost"] and r["complete"]]
+        tails = {m: [r.tail_cost for r in srows
+                     if r.method == m and r.tail_cost and r.complete]
                  for m in _present(srows)}
         if not any(tails.values()):  # no complete run yet: no figure rather than empty axes
             continue
@@ -319,7 +349,7 @@ def figures(rows: list[dict], results: Path) -> list[str]:
                 curves = tails[method]
                 if not curves:
                     continue
-                alpha = next(r["alpha"] for r in srows if r["method"] == method)
+                alpha = next(r.alpha for r in srows if r.method == method)
                 label = method if title == "methods" else f"alpha = {alpha:g}"
                 _tail_curves(ax, curves, f"{label} ({len(curves)})")
             ax.set(xlabel="trial", ylabel=f"mean cost, last {setup.tail_steps} steps",
@@ -339,7 +369,7 @@ HEADER = ("# Reproduction of the AEPILCO paper\n\n"
           "(12/30/20/30), `reference` the original package's 150.\n")
 
 
-def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str) -> str:
+def markdown(t: dict, rows: list[RunRow], figs: list[str], variant: str, rel: str) -> str:
     """One variant's section of REPRODUCTION.md; ``rel`` = results folder relative to it."""
     lines = [f"## Variant `{variant}`", "",
              "### Which runs are complete", "",
@@ -348,18 +378,18 @@ def markdown(t: dict, rows: list[dict], figs: list[str], variant: str, rel: str)
              "| system | method | complete runs | unfinished runs (trials done / budget) |",
              "|---|---|---|---|"]
     for system in SYSTEMS:
-        srows = [r for r in rows if r["system"] == system]
+        srows = [r for r in rows if r.system == system]
         if not srows:
             lines.append(f"| {system} | (all) | 0 | not started |")
-        seeds = {r["seed"] for r in srows}
+        seeds = {r.seed for r in srows}
         for method in _present(srows):
-            m = [r for r in srows if r["method"] == method]
-            done = [r for r in m if r["complete"]]
-            part = [f"seed {r['seed']}: {r['trials_done']}/{r['budget']}" for r in m
-                    if not r["complete"]]
-            missing = _ranges(sorted(seeds - {r["seed"] for r in m}))
+            m = [r for r in srows if r.method == method]
+            done = [r for r in m if r.complete]
+            part = [f"seed {r.seed}: {r.trials_done}/{r.budget}" for r in m
+                    if not r.complete]
+            missing = _ranges(sorted(seeds - {r.seed for r in m}))
             part += [f"seeds {missing}: not started"] if missing else []
-            early = sum(r["stopped_early"] for r in done)
+            early = sum(r.stopped_early for r in done)
             note = f" ({early} ended {SYSTEMS[system].stop_after_success} trials after " \
                    "their first success)" if early else ""
             lines.append(f"| {system} | {method} | {len(done)}{note} | "
@@ -461,7 +491,7 @@ def main(argv=None) -> int:
     return 0
 
 
-def write_variant(rows: list[dict], variant: str, results: Path, md_path: Path) -> str:
+def write_variant(rows: list[RunRow], variant: str, results: Path, md_path: Path) -> str:
     """Write one variant's CSV/JSON/PNG into ``results``; return its markdown section."""
     results.mkdir(parents=True, exist_ok=True)
     t = tables(rows)
@@ -471,10 +501,10 @@ def write_variant(rows: list[dict], variant: str, results: Path, md_path: Path) 
                 "distance", "time_total", "time_per_trial"]
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
-        w.writerows(rows)
+        w.writerows(asdict(r) for r in rows)
     (results / "summary.json").write_text(json.dumps(
         {"variant": variant, "tables": t, "tail_cost": {
-            f"{r['system']}/{r['method']}/seed{r['seed']}": r["tail_cost"] for r in rows}},
+            f"{r.system}/{r.method}/seed{r.seed}": r.tail_cost for r in rows}},
         indent=1, default=lambda o: None if isinstance(o, float) and math.isnan(o) else o))
     figs = figures(rows, results)
     rel = os.path.relpath(results, Path(md_path).resolve().parent)
