@@ -1,0 +1,128 @@
+"""Collecting the report's rows: one RunRow per run folder, read from the folders alone."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from aepilco_sym.learner import LearnerConfig, trials_to_success
+from aepilco_sym.runio import load_trials
+
+from ..configs import METHODS, SYSTEMS, parse_method
+
+
+@dataclass(frozen=True)
+class RunRow:
+    """One run folder's results; field order is runs.csv's column order (then the rest)."""
+
+    system: str  # system name, a key of configs.SYSTEMS
+    method: str  # method folder name, e.g. "aepilco-fixed" or "aepilco-fixed@0.05"
+    seed: int  # the run's seed (shared across methods: comparisons are paired)
+    alpha: float  # exploration weight alpha_0 from the config; 0.0 for PILCO
+    alpha_decay: float | None  # omega of the decaying schedule; None for a fixed alpha
+    literal_sign: bool  # Eq. 12 as printed (+ alpha sum ln|Sigma|) instead of rewarding entropy
+    budget: int  # controlled trials the config allows
+    trials_done: int  # last finished trial
+    complete: bool  # the run is over (LearnerConfig.finished)
+    stopped_early: bool  # ended before the budget (stop_after_success)
+    trials_to_success: int | None  # first successful controlled trial; None if none
+    stayed_solved: bool  # every trial from the first success on succeeded too
+    distance: float | None  # norm of predicted - real cost at the convergent trial
+    time_total: float  # wall time (s) of the controlled trials up to the convergent one
+    time_per_trial: float | None  # mean wall time (s) per controlled trial; None if none
+    tail_cost: tuple[float, ...]  # per controlled trial: mean real cost of its last steps
+    conv_pred: tuple[float, ...] | None  # predicted E[c_t] of the convergent trial
+    conv_real: tuple[float, ...] | None  # real c_t of the convergent trial
+    alpha_per_trial: tuple[float, ...]  # alpha used in each controlled trial
+    spread: tuple[float, ...]  # per trial: mean predicted ln|Sigma_t| (what exploration acts on)
+    sum_logdet: tuple[float, ...]  # per trial: sum_t ln|Sigma_t|, one of the two sums J weighs
+    sum_pred_cost: tuple[float, ...]  # per trial: sum_t E[c_t], the other one
+    search_end: tuple[str, ...]  # per trial: how the policy search ended (SEARCH_ENDS)
+    search_evals: tuple[int, ...]  # per trial: objective evaluations of the policy search
+    search_failed: tuple[int | None, ...]  # per trial: non-finite probes; None: not recorded
+
+
+def collect(root: Path) -> list[RunRow]:
+    """One row per run folder under root/<system>/<method>/seed<k>."""
+    rows = []
+    for system in SYSTEMS:
+        for method in _methods_in(root / system):
+            for run in sorted((root / system / method).glob("seed*")):
+                recs = load_trials(run) if (run / "trials.jsonl").exists() else []
+                if not recs:
+                    continue
+                cfg = json.loads((run / "config.json").read_text())["config"]
+                first, stayed = trials_to_success(recs)
+                ctrl = [r for r in recs if r.trial > 0]
+                conv = next((r for r in ctrl if r.trial == first), None)
+                upto = [r for r in ctrl if first is None or r.trial <= first]
+                tail = SYSTEMS[system].tail_steps
+                rows.append(RunRow(
+                    system=system, method=method, seed=cfg["seed"],
+                    alpha=cfg["alpha"] if cfg["method"] == "aepilco" else 0.0,
+                    alpha_decay=cfg["alpha_decay"], literal_sign=cfg["literal_sign"],
+                    budget=cfg["trials"], trials_done=recs[-1].trial,
+                    complete=LearnerConfig.from_dict(cfg).finished(recs),
+                    stopped_early=recs[-1].trial < cfg["trials"],
+                    trials_to_success=first, stayed_solved=stayed,
+                    distance=(float(np.linalg.norm(conv.pred_cost - conv.real_cost))
+                              if conv is not None else None),
+                    time_total=float(sum(r.t_gp + r.t_opt + r.t_rollout for r in upto)),
+                    time_per_trial=float(np.mean([r.t_gp + r.t_opt + r.t_rollout
+                                                  for r in ctrl])) if ctrl else None,
+                    tail_cost=tuple(float(np.mean(r.real_cost[-tail:])) for r in ctrl),
+                    conv_pred=tuple(conv.pred_cost.tolist()) if conv is not None else None,
+                    conv_real=tuple(conv.real_cost.tolist()) if conv is not None else None,
+                    alpha_per_trial=tuple(r.alpha for r in ctrl),
+                    spread=tuple(float(np.mean(r.pred_logdet)) for r in ctrl
+                                 if r.pred_logdet is not None),
+                    sum_logdet=tuple(float(np.sum(r.pred_logdet)) for r in ctrl
+                                     if r.pred_logdet is not None),
+                    sum_pred_cost=tuple(float(np.sum(r.pred_cost)) for r in ctrl),
+                    search_end=tuple(search_end(r.opt_status) for r in ctrl),
+                    search_evals=tuple(r.opt_evals for r in ctrl),
+                    search_failed=tuple(r.opt_failed for r in ctrl),
+                ))
+    return rows
+
+
+#: How one policy search ended, from the solver's status text (L-BFGS-B's words; IPOPT's).
+SEARCH_ENDS = ("iteration limit", "converged", "line search failed", "other")
+
+
+def search_end(status: str) -> str:
+    """Classify an optimiser status into one of SEARCH_ENDS."""
+    s = status.upper()
+    if "ITERATIONS REACHED" in s or "MAXIMUM_ITERATIONS" in s:
+        return "iteration limit"
+    if s.startswith("CONVERGENCE") or "SOLVE_SUCCEEDED" in s or "ACCEPTABLE" in s:
+        return "converged"
+    if s.startswith("ABNORMAL") or "RESTORATION" in s or "ERROR_IN_STEP" in s:
+        return "line search failed"
+    return "other"
+
+
+def _methods_in(folder: Path) -> list[str]:
+    """Method folders present: METHODS order first, then the alpha sweeps by alpha."""
+    if not folder.is_dir():
+        return []
+    found = {d.name for d in folder.iterdir() if d.is_dir()}
+    sweeps = []
+    for name in found - set(METHODS):
+        try:
+            sweeps.append((parse_method(name), name))
+        except ValueError:
+            continue  # not a run folder of ours
+    return [m for m in METHODS if m in found] + [n for (b, a), n in sorted(sweeps)]
+
+
+def present_methods(rows: list[RunRow]) -> list[str]:
+    """Methods in the order of their first row."""
+    seen = []
+    for r in rows:
+        if r.method not in seen:
+            seen.append(r.method)
+    return seen
