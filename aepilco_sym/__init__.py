@@ -1,7 +1,16 @@
-"""aepilco-sym: PILCO and AEPILCO with symbolic (CasADi) moment matching and exact derivatives."""
+"""aepilco-sym: PILCO and AEPILCO with symbolic (CasADi) moment matching and exact derivatives.
 
-from .api import Objective, make_objective
-from .gp import GaussianProcess, fit_gp
+Layers, each importing only those before it (README, "Layout"):
+util, native -> problems -> blocks -> gp, policy, plant -> objective -> codegen -> learning ->
+runs -> cli. This module re-exports the names most users need.
+"""
 
-__all__ = ["GaussianProcess", "Objective", "fit_gp", "make_objective"]
-__version__ = "0.1.0"
+from ._version import __version__
+from .gp import GaussianProcess, GPTrainSettings, fit_gp
+from .learning import LearnerConfig, TrialRecord, learn
+from .objective import Objective, make_objective
+from .problems import PROBLEMS, Problem, load_problem
+
+__all__ = ["PROBLEMS", "GPTrainSettings", "GaussianProcess", "LearnerConfig", "Objective",
+           "Problem", "TrialRecord", "__version__", "fit_gp", "learn", "load_problem",
+           "make_objective"]

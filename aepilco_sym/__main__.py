@@ -1,4 +1,4 @@
-"""``python -m aepilco_sym`` is the ``aepilco`` command (cli.py)."""
+"""``python -m aepilco_sym`` is the ``aepilco`` command (cli/)."""
 
 import sys
 

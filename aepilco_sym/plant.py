@@ -13,14 +13,14 @@ The integrator is CasADi's CVODES with tight tolerances, built once per problem 
 from __future__ import annotations
 
 import functools
-import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from .problems import Problem
+from .problems.base import Problem
+from .util.validate import as_array, finite_scalar, integer
 
 #: CVODES tolerances (the reference used RK45 with 1e-12).
 ABSTOL = 1e-12
@@ -51,7 +51,15 @@ def _integrator(problem: Problem, ode: Callable) -> ca.Function:
     # keyed by (problem, ode): equal settings with a different ODE function get their own entry
     x = ca.SX.sym("x", problem.n_state)
     u = ca.SX.sym("u", problem.n_actions)
-    xdot = ode(x, u)
+    try:
+        xdot = ca.SX(ode(x, u))
+    except Exception as exc:  # the user's ODE: name it, keep its own message
+        raise ValueError(f"Problem {problem.name!r}: ode(x, u) failed on CasADi symbols "
+                         f"({type(exc).__name__}: {exc}); use casadi operations (ca.sin, "
+                         "ca.vertcat, ...), not numpy") from exc
+    if xdot.shape != (problem.n_state, 1):
+        raise ValueError(f"Problem {problem.name!r}: ode(x, u) returned shape {xdot.shape}, "
+                         f"expected ({problem.n_state}, 1) for the states {problem.state_names}")
     opts = {"abstol": ABSTOL, "reltol": RELTOL, "max_num_steps": MAX_NUM_STEPS}
     return ca.integrator(
         f"plant_{problem.name}", "cvodes", {"x": x, "p": u, "ode": xdot}, 0.0, problem.dt, opts
@@ -65,19 +73,6 @@ def integrator(problem: Problem) -> ca.Function:
     return _integrator(problem, problem.ode)
 
 
-def _vector(name: str, value, n: int) -> np.ndarray:
-    """value as a finite float array of shape (n,); ValueError naming `name` otherwise."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array of shape ({n},), got {value!r}") from exc
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr}")
-    return arr
-
-
 def _step(F: ca.Function, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     try:
         xf = F(x0=x, p=u)["xf"]
@@ -89,8 +84,8 @@ def _step(F: ca.Function, x: np.ndarray, u: np.ndarray) -> np.ndarray:
 def step(problem: Problem, x, u) -> np.ndarray:
     """Next true state (D0,) from state x (D0,) with action u (U,) held for problem.dt."""
     F = integrator(problem)
-    x = _vector("x", x, problem.n_state)
-    u = _vector("u", u, problem.n_actions)
+    x = as_array(x, "x", (problem.n_state,))
+    u = as_array(u, "u", (problem.n_actions,))
     return _step(F, x, u)
 
 
@@ -110,22 +105,16 @@ def simulate(
     """
     F = integrator(problem)
     D0, U = problem.n_state, problem.n_actions
-    x = _vector("x0", x0, D0)
+    x = as_array(x0, "x0", (D0,))
     if not callable(policy_fn):
         raise ValueError(f"policy_fn must be callable, got {type(policy_fn).__name__}")
-    if isinstance(n_steps, bool) or not isinstance(n_steps, numbers.Integral) or n_steps < 1:
-        raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+    n_steps = integer(n_steps, "n_steps")
     if not isinstance(rng, np.random.Generator):
         raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    if (
-        isinstance(obs_noise_std, bool)
-        or not isinstance(obs_noise_std, numbers.Real)
-        or not np.isfinite(obs_noise_std)
-        or obs_noise_std < 0
-    ):
+    obs_noise_std = finite_scalar(obs_noise_std, "obs_noise_std")
+    if obs_noise_std < 0:
         raise ValueError(f"obs_noise_std must be a finite number >= 0, got {obs_noise_std!r}")
 
-    n_steps = int(n_steps)
     x_true = np.empty((n_steps + 1, D0))
     x_obs = np.empty((n_steps + 1, D0))
     u_all = np.empty((n_steps, U))
@@ -134,7 +123,7 @@ def simulate(
         x_obs[t] = x_true[t] + obs_noise_std * rng.standard_normal(D0)
         if t == n_steps:
             break
-        u = _vector(f"policy action at t = {t}", policy_fn(x_obs[t].copy(), t), U)
+        u = as_array(policy_fn(x_obs[t].copy(), t), f"policy action at t = {t}", (U,))
         u_all[t] = u
         x_true[t + 1] = _step(F, x_true[t], u)
     return Rollout(x_true=x_true, x_obs=x_obs, u=u_all, cost=problem.cost(x_true))

@@ -5,13 +5,13 @@ Usage:  python bench/bench_codegen.py [--N 200 400] [--repeat R]
 For each N, the objective's (J, dJ/dtheta) C code (codegen.generate_objective) is compiled
 fresh (no cache) with -O1 and -O3, each with and without -ffast-math, for both variants:
 ``graph`` (the pure MX graph as C) and ``block`` (the fused C moment-matching block of
-ckernel/kernel_block, always at ckernel's flags, plus the rest as C at the given flags).
+native/c/gp_block.c, always at the in-process block flags, plus the rest as C at the given flags).
 Printed per row: generation time, compile time, best-of-R J+gradient time, and the relative
 differences of J and of the gradient (2-norm) to the in-process Function the code was
 generated from (the same graph, horizon as call nodes), and of the gradient to the default
 in-process objective (inline horizon, compiled kernel). BLAS/OpenMP threads are limited to 1.
 
-Chosen (codegen.DEFAULT_FLAGS): block -O1, graph -O3, no -ffast-math. Without -ffast-math the
+Chosen (codegen.DEFAULT_FLAGS): compiled -O1, graph -O3, no -ffast-math. Without -ffast-math the
 C gives the in-process numbers bit for bit; with it the gradient moves by 1e-7..1e-6 relative
 (the RBF weights' ill-conditioned solve amplifies reassociation), breaking the 1e-10 agreement,
 for a speed-up that is not consistent. For 'block' the time is in the blocks (own flags), so
@@ -22,12 +22,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # tests/reference
 
 FLAG_SETS = (("-O1",), ("-O1", "-ffast-math"), ("-O3",), ("-O3", "-ffast-math"))
 
@@ -45,37 +47,39 @@ def bench_N(N: int, repeat: int, out) -> None:
     from threadpoolctl import threadpool_limits
 
     import aepilco_sym as ae
-    from aepilco_sym import codegen
-    from aepilco_sym.synthetic import cartpole_gp_data
-    from aepilco_sym.timing import best_time
+    from aepilco_sym import codegen, native
+    from aepilco_sym.problems import CARTPOLE
+
+    from reference.synthetic import cartpole_gp_data
+    from timing import best_time
 
     threadpool_limits(1)
     rng = np.random.default_rng(0)
     X, Y, hyp = cartpole_gp_data(rng, N, angle_range=4.0)
-    ref = ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=100, kernel="auto")
+    ref = ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=100, backend="auto")
     theta = ref.initial_params()
     _, g_ref = ref.value_and_grad(theta)
     data = ref.data_args()
     rows = []
     t_ref = best_time(lambda: ref.value_and_grad(theta), repeat)
-    kname = "compiled" if ae.api.ckernel.compiler() else "graph"
+    kname = "compiled" if native.compiler() else "graph"
     rows.append((f"in-process default (inline, {kname} kernel)", float("nan"), float("nan"),
                  t_ref, 0.0, 0.0, 0.0))
-    for kernel, inproc_kernel in (("graph", "graph"), ("block", "compiled")):
-        obj = ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=100,
-                                kernel=inproc_kernel, horizon_mode="call")
+    for kernel in ("graph", "compiled"):
+        obj = ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=100,
+                                backend=kernel, horizon_mode="call")
         J0, g0 = obj.value_and_grad(theta)
         t0 = best_time(lambda obj=obj: obj.value_and_grad(theta), repeat)
         rows.append((f"in-process {kernel} (call)", float("nan"), float("nan"), t0, 0.0, 0.0,
                      _rel(g0, g_ref)))
         t = time.perf_counter()
-        gen = codegen.generate_objective("cartpole", N, n_centres=100, kernel=kernel)
+        gen = codegen.generate_objective(CARTPOLE, N, n_centres=100, backend=kernel)
         t_gen = time.perf_counter() - t
         with tempfile.TemporaryDirectory() as tmp:
             for flags in FLAG_SETS:
                 so = Path(tmp) / f"{gen.name}_{'_'.join(f.strip('-') for f in flags)}.so"
                 t = time.perf_counter()
-                codegen.compile_sources(gen, so, flags)
+                gen.compile(so, flags)
                 t_cc = time.perf_counter() - t
                 F = ca.external(gen.name, str(so))
 
@@ -98,8 +102,6 @@ def bench_N(N: int, repeat: int, out) -> None:
 
 
 def main():
-    import sys
-
     ap = argparse.ArgumentParser()
     ap.add_argument("--N", type=int, nargs="+", default=[200, 400])
     ap.add_argument("--repeat", type=int, default=3)

@@ -18,9 +18,11 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # tests/reference
 
 
 def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
@@ -30,11 +32,13 @@ def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
     from threadpoolctl import threadpool_limits
 
     import aepilco_sym as ae
-    from aepilco_sym import gp_train, numpy_ref
+    from aepilco_sym import gp as gp_train
     from aepilco_sym.gp import GaussianProcess
     from aepilco_sym.problems import get_problem
-    from aepilco_sym.synthetic import cartpole_gp_data
-    from aepilco_sym.timing import best_time
+
+    from reference import numpy_ref
+    from reference.synthetic import cartpole_gp_data
+    from timing import best_time
 
     threadpool_limits(1)
     rng = np.random.default_rng(0)
@@ -48,7 +52,7 @@ def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
         beta, iK = gp_train.precompute_full(X, Y, hyp)
         gp = GaussianProcess(X, beta, iK, hyp)
     t = time.perf_counter()
-    obj = ae.make_objective(p, None, None, gp=gp, n_centres=100, kernel=kernel)
+    obj = ae.make_objective(p, None, None, gp=gp, n_centres=100, backend=kernel)
     build = time.perf_counter() - t
     theta = obj.initial_params()
     t_J = best_time(lambda: obj.value(theta), repeat)

@@ -2,7 +2,7 @@
 
 Usage:  python bench/bench_optimise.py [--iters K] [--sizes 100 300]
 
-Synthetic GP data (aepilco_sym.synthetic) at fixed hyperparameters, H = 40, 100 RBF centres,
+Synthetic GP data (tests/reference/synthetic.py) at fixed hyperparameters, H = 40, 100 RBF centres,
 K iterations of each optimiser from the same start; BLAS threads limited to 1.
 """
 
@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
+from pathlib import Path
 
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(var, "1")
@@ -18,9 +20,12 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # tests/reference
 import aepilco_sym as ae  # noqa: E402
-from aepilco_sym.optimize import optimize_policy  # noqa: E402
-from aepilco_sym.synthetic import cartpole_gp_data  # noqa: E402
+from aepilco_sym.learning import optimize_policy  # noqa: E402
+from aepilco_sym.problems import CARTPOLE  # noqa: E402
+
+from reference.synthetic import cartpole_gp_data  # noqa: E402
 
 
 def main():
@@ -34,7 +39,7 @@ def main():
           f"{'J':>8}  status")
     for N in a.sizes:
         X, Y, hyp = cartpole_gp_data(np.random.default_rng(0), N, angle_range=4.0)
-        obj = ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=100)
+        obj = ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=100)
         obj.value_and_grad(obj.initial_params())  # compile and warm up
         for method in ("bfgs", "ipopt"):
             t = time.perf_counter()

@@ -34,16 +34,15 @@ import time
 
 import matplotlib.pyplot as plt
 import numpy as np
-from _common import QUICK, figure_dir, table
 from scipy.stats import multivariate_normal
 
 import aepilco_sym as ae
-from aepilco_sym.gp import fit_gp
-from aepilco_sym.gp_train import GPTrainSettings
-from aepilco_sym.learner import data_from_rollouts
-from aepilco_sym.optimize import optimize_policy
+from aepilco_sym.gp import GPTrainSettings, fit_gp
+from aepilco_sym.learning import data_from_rollouts, optimize_policy
 from aepilco_sym.plant import random_policy, simulate
-from aepilco_sym.problems import get_problem
+from aepilco_sym.problems import CARTPOLE
+
+from _common import QUICK, figure_dir, table
 
 t_start = time.perf_counter()
 rng = np.random.default_rng(0)
@@ -69,7 +68,7 @@ for D in (1, 4, 6):
 # One (quick) or two random rollouts on the true plant, a GP trained on them.
 
 # %%
-p = get_problem("cartpole")
+p = CARTPOLE
 H = 15 if QUICK else p.horizon
 n_roll = 1 if QUICK else 2
 rolls = [simulate(p, rng.multivariate_normal(p.m0, p.S0), random_policy(p, rng), p.horizon, rng)

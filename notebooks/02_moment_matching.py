@@ -30,11 +30,11 @@ import time
 
 import matplotlib.pyplot as plt
 import numpy as np
-from _common import QUICK, figure_dir, table
 
+from aepilco_sym.blocks import squash_function, trig_function
 from aepilco_sym.gp import gp_from_hyp
-from aepilco_sym.squash import squash_function
-from aepilco_sym.trig import trig_function
+
+from _common import QUICK, figure_dir, table
 
 t_start = time.perf_counter()
 rng = np.random.default_rng(0)

@@ -33,17 +33,18 @@ import time
 
 import casadi as ca
 import numpy as np
-from _common import QUICK, table
 
 import aepilco_sym as ae
-from aepilco_sym.exploration import exploration_gradient_closed_form
-from aepilco_sym.synthetic import cartpole_gp_data
+from aepilco_sym.objective import exploration_gradient_closed_form
+from aepilco_sym.problems import CARTPOLE
+
+from _common import QUICK, cartpole_gp_data, table
 
 t_start = time.perf_counter()
 rng = np.random.default_rng(0)
 N, nc, H, n_theta = (25, 5, 6, 3) if QUICK else (100, 20, 20, 6)
 X, Y, hyp = cartpole_gp_data(rng, N, angle_range=4.0)
-obj = ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=nc, H=H, kernel="graph",
+obj = ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=nc, H=H, backend="graph",
                         seed=0)
 print(f"cart pole, N = {N}, {nc} centres, H = {H}: {obj.n_params} parameters")
 

@@ -23,8 +23,8 @@
 #     aepilco codegen objective cartpole --N 200 --out codegen --compile
 #     aepilco codegen policy runs/cartpole-pilco-seed0 --compile
 #
-# Two objective variants: `graph` is the pure MX graph as C; `block` uses the fused C
-# moment-matching block (ckernel / kernel_block.py) whose source is written alongside.
+# Two objective backends: `graph` is the pure MX graph as C; `compiled` uses the fused C
+# moment-matching block (aepilco_sym/native/c/gp_block.c) whose source is written alongside.
 
 # %%
 import tempfile
@@ -33,16 +33,15 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from _common import QUICK, table
 
 import aepilco_sym as ae
-from aepilco_sym import ckernel, codegen
-from aepilco_sym.policy import RBFPolicy
-from aepilco_sym.problems import get_problem
-from aepilco_sym.synthetic import cartpole_gp_data
-from aepilco_sym.timing import best_time
+from aepilco_sym import codegen, native
+from aepilco_sym.policy import RBFPolicy, actions, default_log_lengthscales
+from aepilco_sym.problems import CARTPOLE
 
-assert ckernel.compiler() is not None, "this notebook needs a C compiler (set CC)"
+from _common import QUICK, best_time, cartpole_gp_data, table
+
+assert native.compiler() is not None, "this notebook needs a C compiler (set CC)"
 t_start = time.perf_counter()
 N, nc, H = (30, 6, 8) if QUICK else (200, 100, 40)
 rng = np.random.default_rng(0)
@@ -57,30 +56,30 @@ print(f"cart pole, N = {N}, {nc} centres, H = {H}; output in {work}")
 
 # %%
 gens = {}
-for kernel in ("graph", "block"):
+for kernel in ("graph", "compiled"):
     t = time.perf_counter()
-    gen = codegen.generate_objective("cartpole", N, n_centres=nc, H=H, kernel=kernel)
+    gen = codegen.generate_objective(CARTPOLE, N, n_centres=nc, H=H, backend=kernel)
     files = gen.write(work / kernel)
     gens[kernel] = gen
-    size = sum(len(text) for text, _ in gen.files.values())
-    print(f"{kernel}: {len(gen.files)} files, {size / 1e3:.0f} kB of C, "
+    size = sum(len(src.text) for src in gen.sources())
+    print(f"{kernel}: {len(gen.sources())} files, {size / 1e3:.0f} kB of C, "
           f"generated in {time.perf_counter() - t:.2f} s: {[f.name for f in files]}")
-    for text, _ in gen.files.values():  # self-contained: standard C headers only
-        for line in text.splitlines():
+    for src in gen.sources():  # self-contained: standard C headers only
+        for line in src.text.splitlines():
             if line.startswith("#include <"):
                 assert line in ("#include <math.h>", "#include <string.h>"), line
 print(gens["graph"].layout["inputs"])
 
 # %% [markdown]
 # ## Compile and load back
-# `compile_sources` compiles each file (blocks with ckernel's flags, the rest with
-# `codegen.DEFAULT_FLAGS[kernel]`) and links one shared library; `casadi.external` loads it.
+# `gen.compile` compiles each file (blocks with the in-process block flags, the rest with
+# `codegen.DEFAULT_FLAGS[backend]`) and links one shared library; `casadi.external` loads it.
 
 # %%
 loaded = {}
 for kernel, gen in gens.items():
     t = time.perf_counter()
-    so = codegen.compile_sources(gen, work / kernel / f"{gen.name}.so")
+    so = gen.compile(work / kernel / f"{gen.name}.so")
     t_cc = time.perf_counter() - t
     loaded[kernel] = ca.external(gen.name, str(so))
     print(f"{kernel}: compiled in {t_cc:.1f} s -> {so.name}")
@@ -91,8 +90,7 @@ for kernel, gen in gens.items():
 # kernel): agreement to 1e-10 relative (in fact bit for bit at these flags).
 
 # %%
-inproc = {k: ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=nc, H=H,
-                               kernel={"graph": "graph", "block": "compiled"}[k],
+inproc = {k: ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=nc, H=H, backend=k,
                                horizon_mode="call", alpha=0.3)
           for k in gens}
 rows = []
@@ -106,18 +104,18 @@ for kernel, F in loaded.items():
         dg = np.linalg.norm(np.array(gc).ravel() - g) / np.linalg.norm(g)
         rows.append([kernel, k, J, dJ, dg])
         assert dJ <= 1e-10 and dg <= 1e-10
-table(["kernel", "theta", "J", "rel dJ", "rel dgrad"], rows)
+table(["backend", "theta", "J", "rel dJ", "rel dgrad"], rows)
 
 # %% [markdown]
 # `CompiledObjective` wraps this for the optimiser: same `value_and_grad` / `n_params` /
-# `initial_params` as `api.Objective`, compiled once per shape and cached on disk in
-# `ckernel.cache_dir()`, so a second objective with the same shapes only loads the library.
+# `initial_params` as `Objective`, compiled once per shape and cached on disk in
+# `native.cache_dir()`, so a second objective with the same shapes only loads the library.
 
 # %%
-obj = inproc["block"]
-co = codegen.CompiledObjective(obj, kernel="block")
+obj = inproc["compiled"]
+co = codegen.CompiledObjective(obj, backend="compiled")
 t = time.perf_counter()
-co2 = codegen.CompiledObjective(obj, kernel="block")
+co2 = codegen.CompiledObjective(obj, backend="compiled")
 assert co2.function is co.function and time.perf_counter() - t < 5
 print(f"cached library: {co.library}")
 
@@ -129,7 +127,7 @@ print(f"cached library: {co.library}")
 
 # %%
 th = obj.initial_params()
-default = ae.make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=nc, H=H, alpha=0.3)
+default = ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=nc, H=H, alpha=0.3)
 times = [["in-process default", 1e3 * best_time(lambda: default.value_and_grad(th))]]
 for kernel, F in loaded.items():
     o = inproc[kernel]
@@ -142,22 +140,22 @@ table(["variant", "J+grad ms"], times, fmt="{:>20}")
 # ## The policy as C
 # `policy_source` writes `void aepilco_policy(const double x[4], double u[1])` with the
 # parameters as constant tables: sin/cos augmentation, RBF network, squashing; <math.h> only.
-# (For a run folder: `codegen.generate_policy(run_dir)`; notebook 5 does that.)
+# (For a run folder: `aepilco_sym.runs.load_run_policy(run_dir)`; notebook 5 does that.)
 
 # %%
-p = get_problem("cartpole")
-pol = RBFPolicy(p.n_policy_in, p.n_actions, nc, tuple(p.u_max))
+p = CARTPOLE
+pol = RBFPolicy.for_problem(p, nc)
 x_c = rng.normal(0.0, [1, 2, 2, 2], size=(nc, 4))
-theta_pol = pol.initial_params(rng, p.augment(x_c)[:, list(p.policy_idx)],
-                               ae.api.default_log_lengthscales(p))
+theta_pol = pol.pack(p.augment(x_c)[:, list(p.policy_idx)], 0.1 * rng.standard_normal((nc, 1)),
+                     default_log_lengthscales(p))
 src, hdr = codegen.policy_source(p, pol, theta_pol, "aepilco_policy")
 (work / "aepilco_policy.c").write_text(src)
 (work / "aepilco_policy.h").write_text(hdr)
-print(src[:src.index("static const double aepilco_policy_ell")])
-so = codegen.compile_c(work / "aepilco_policy.c")
+print(src[:src.index("static const double ell")])
+so = codegen.compile_policy(work / "aepilco_policy.c")
 cpol = codegen.CPolicy(so, "aepilco_policy", p.n_state, p.n_actions)
 Xs = rng.normal(0, 2.0, size=(500, 4))
-u_c, u_py = cpol.evaluate(Xs), codegen.python_policy(p, pol, theta_pol)(Xs)
+u_c, u_py = cpol.evaluate(Xs), actions(p, pol, theta_pol, Xs)
 err = np.max(np.abs(u_c - u_py))
 print(f"max |u_C - u_Python| on 500 states: {err:.2e} (|u| up to {np.abs(u_py).max():.2f})")
 assert err <= 1e-12 * np.max(codegen.policy_rounding_scale(p, pol, theta_pol, Xs))

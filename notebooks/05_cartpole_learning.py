@@ -27,20 +27,22 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from aepilco_sym import codegen, native
+from aepilco_sym.learning import LearnerConfig, learn, trials_to_success
+from aepilco_sym.problems import CARTPOLE
+from aepilco_sym.runs import folder, load_run_policy
+from aepilco_sym.runs.plots import plot_cost, plot_learning_curve, plot_states
+
 from _common import QUICK, figure_dir, table
 
-from aepilco_sym import ckernel, codegen, runio
-from aepilco_sym.learner import LearnerConfig, learn, trials_to_success
-from aepilco_sym.plots import plot_cost, plot_learning_curve, plot_states
-from aepilco_sym.problems import get_problem
-
 t_start = time.perf_counter()
-p = get_problem("cartpole")
+p = CARTPOLE
 if QUICK:
-    config = LearnerConfig(problem="cartpole", method="aepilco", trials=2, max_iter=5,
+    config = LearnerConfig(method="aepilco", trials=2, max_iter=5,
                            n_centres=5, gp_max_iter=20, seed=0)
 else:
-    config = LearnerConfig(problem="cartpole", method="aepilco", trials=6, max_iter=60,
+    config = LearnerConfig(method="aepilco", trials=6, max_iter=60,
                            seed=0)
 print(config)
 
@@ -51,10 +53,10 @@ print(config)
 
 # %%
 out = Path(tempfile.mkdtemp(prefix="aepilco_nb5_")) / "run"
-runio.open_run(out, config)
+folder.open_run(out, p, config)
 records = []
-for rec in learn(config):
-    runio.save_trial(out, rec)
+for rec in learn(p, config):
+    folder.save_trial(out, rec)
     records.append(rec)
     if rec.trial == 0:
         print(f"random rollout: real sum c = {rec.real_cost.sum():.2f}")
@@ -76,9 +78,9 @@ for r in ctrl:
     assert r.pred_cost.shape == r.real_cost.shape == (p.horizon,)
     assert np.all((r.pred_cost >= -1e-9) & (r.pred_cost <= 1 + 1e-9))  # E[c] of c in [0, 1]
     assert np.all(r.pred_cost_std >= 0) and np.all(np.isfinite(r.theta))
-    assert r.alpha == config.alpha_at(r.trial) == 0.3
+    assert r.alpha == config.alpha_at(r.trial, p.default_alpha) == 0.3
 # the saved run folder reads back the same records
-back = runio.load_trials(out)
+back = folder.load_trials(out)
 assert [b.trial for b in back] == [r.trial for r in records]
 assert np.array_equal(back[-1].theta, records[-1].theta)
 first, stayed = trials_to_success(records)
@@ -105,10 +107,11 @@ print(f"figures in {fig_dir}")
 # `aepilco codegen policy RUN_DIR --compile` does the same from the shell.
 
 # %%
-if ckernel.compiler() is not None:
-    c_file, h_file = codegen.generate_policy(out)
-    so = codegen.compile_c(c_file)
-    prob, pol, theta, k = codegen.load_run_policy(out)
+if native.compiler() is not None:
+    rp = load_run_policy(out)  # the system, the policy object and theta of the last trial
+    prob, pol, theta, k = rp.problem, rp.policy, rp.theta, rp.trial
+    c_file, h_file = codegen.write_policy(prob, pol, theta, out / "codegen")
+    so = codegen.compile_policy(c_file)
     assert k == last.trial and np.array_equal(theta, last.theta)
     err = codegen.check_policy(so, "aepilco_policy", prob, pol, theta)
     print(f"{c_file}: trial {k}, C vs Python policy {err:.1e} (in rounding units)")

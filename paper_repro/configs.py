@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from aepilco_sym.learner import LearnerConfig
+from aepilco_sym.learning import LearnerConfig
+from aepilco_sym.problems import PROBLEMS
 
 
 @dataclass(frozen=True)
@@ -16,7 +17,7 @@ class SystemSetup:
     name: str
     n_centres: int  # paper 4.1: "basic functions ... 100, 150, 100 and 200"
     line_searches: int  # paper 4.1: "policy searches ... 12, 30, 20 and 30"
-    alpha_fixed: float  # paper 4.3 / Fig. 3: the alpha that worked best
+
     omega: float  # paper Eq. 20 text: "omega ... 0.2, 500, 100 and 1000", alpha0 = 0.1
     trials: int  # spec: "trials in the reference run" 15 / 40 / 20 / 40
     tail_steps: int  # paper Fig. 3: mean cost of the final 16 / 30 / 20 / 70 steps
@@ -28,25 +29,31 @@ class SystemSetup:
     # tens of minutes per run; 3 more trials still show whether the solution holds.
     stop_after_success: int | None = 3
 
+    @property
+    def alpha_fixed(self) -> float:
+        """paper 4.3 / Fig. 3: the alpha that worked best, kept with the system
+        (Problem.default_alpha)."""
+        return PROBLEMS[self.name].default_alpha
+
 
 ALPHA0 = 0.1  # paper Eq. 20 text
 REFERENCE_LINE_SEARCHES = 150  # spec: the reference capped BFGS at 150 line searches
 
 SYSTEMS = {
-    "cartpole": SystemSetup("cartpole", 100, 12, 0.3, 0.2, 15, 16,
+    "cartpole": SystemSetup("cartpole", 100, 12, 0.2, 15, 16,
                             {"pilco": 8, "aepilco-fixed": 7, "aepilco-decay": 4},
                             {"pilco": 0.3874, "aepilco": 0.1013},
                             {"pilco": (27, 3.4), "aepilco": (18, 4.5)},
                             stop_after_success=None),  # cheap: full learning curves
-    "pendubot": SystemSetup("pendubot", 150, 30, 0.005, 500.0, 40, 30,
+    "pendubot": SystemSetup("pendubot", 150, 30, 500.0, 40, 30,
                             {"pilco": 15, "aepilco-fixed": 10, "aepilco-decay": 9},
                             {"pilco": 0.3433, "aepilco": 0.0635},
                             {"pilco": (56, 3.7), "aepilco": (41, 4.6)}),
-    "double_pendulum": SystemSetup("double_pendulum", 100, 20, 0.001, 100.0, 20, 20,
+    "double_pendulum": SystemSetup("double_pendulum", 100, 20, 100.0, 20, 20,
                                    {"pilco": 10, "aepilco-fixed": 6, "aepilco-decay": 5},
                                    {"pilco": 1.7250, "aepilco": 0.0787},
                                    {"pilco": (38, 3.8), "aepilco": (23, 4.6)}),
-    "cart_double_pendulum": SystemSetup("cart_double_pendulum", 200, 30, 0.0002, 1000.0, 40,
+    "cart_double_pendulum": SystemSetup("cart_double_pendulum", 200, 30, 1000.0, 40,
                                         70, {"pilco": 34, "aepilco-fixed": 26,
                                              "aepilco-decay": 24},
                                         {"pilco": 1.9974, "aepilco": 0.2946},
@@ -102,8 +109,8 @@ def parse_method(method: str) -> tuple[str, float | None]:
 
 def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                 quick: bool = False) -> LearnerConfig:
-    """The LearnerConfig of one run (``method``: a METHODS name or a sweep name such as
-    'aepilco-fixed@0.1'). ``reference`` uses 150 line searches (the original
+    """The LearnerConfig of one run of ``system`` (``method``: a METHODS name or a sweep
+    name such as 'aepilco-fixed@0.1'). ``reference`` uses 150 line searches (the original
     package's budget); ``quick`` shrinks everything for a minutes-long smoke run."""
     if system not in SYSTEMS:
         raise ValueError(f"unknown system {system!r}; known: {', '.join(SYSTEMS)}")
@@ -120,7 +127,7 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     trials, centres = s.trials, s.n_centres
     if quick:  # ours: small enough for the test suite and a few-minute smoke run
         trials, centres, iters = 2, 10, 3
-    return LearnerConfig(problem=system, method=learner_method, alpha=alpha, alpha_decay=decay,
+    return LearnerConfig(method=learner_method, alpha=alpha, alpha_decay=decay,
                          literal_sign=literal, trials=trials, seed=seed, max_iter=iters,
                          n_centres=centres, fitc_max_iter=10 if quick else 100,
                          gp_max_iter=30 if quick else 300,

@@ -2,11 +2,12 @@
 
     python -m paper_repro.roughness RUN_FOLDER TRIAL [TRIAL ...] [--directions 3]
 
-For each trial (aepilco_sym.replay rebuilds its objective) and a few random unit directions d:
-the round-off noise of J along d (standard deviation of J(theta + h d) about its straight-line
-fit, 11 points with |h| <= 1e-6, where J itself changes by less than |dJ/dtheta| * 1e-6), the
-slope dJ/dtheta . d against a central difference at h = 1e-4, and the same for the cost part
-alone (alpha = 0). Also the smallest eigenvalue of the predicted Sigma_t over the horizon.
+For each trial (aepilco_sym.runs.replay_trial rebuilds its objective) and a few random unit
+directions d: the round-off noise of J along d (standard deviation of J(theta + h d) about
+its straight-line fit, 11 points with |h| <= 1e-6, where J itself changes by less than
+|dJ/dtheta| * 1e-6), the slope dJ/dtheta . d against a central difference at h = 1e-4, and
+the same for the cost part alone (alpha = 0). Also the smallest eigenvalue of the predicted
+Sigma_t over the horizon.
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from aepilco_sym.api import make_objective
-from aepilco_sym.replay import replay_trial
+from aepilco_sym.objective import make_objective
+from aepilco_sym.runs import replay_trial
 
 
 def _noise_and_slopes(obj, theta, d):
@@ -42,7 +43,7 @@ def main(argv=None) -> int:
             ap.error(str(exc))
         obj, theta = rp.objective, rp.record.theta
         cost_only = make_objective(obj.problem, None, None, gp=obj.gp, alpha=0.0,
-                                   n_centres=obj.policy.nc, kernel=rp.config.kernel)
+                                   policy=obj.policy, backend=rp.config.backend)
         Sig = obj.breakdown(theta)["Sigma"]
         lam = min(np.linalg.eigvalsh((S + S.T) / 2).min() for S in Sig)
         print(f"trial {k}: alpha {rp.record.alpha:g}, search ended '{rp.record.opt_status}' "

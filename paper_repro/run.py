@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
 
-from aepilco_sym.runner import run_task
+from aepilco_sym.runs import run_task
 
 from .configs import METHODS, SYSTEMS, VARIANTS, fig3_methods, make_config, parse_method
 
@@ -81,17 +81,17 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
         log(f"[{i}/{len(todo)}] {res['out']}: {what} "
             f"| elapsed {el / 60:.1f} min, remaining about {eta / 60:.1f} min")
 
-    args = [(t.config().to_dict(), str(t.out)) for t in todo]
+    args = [(t.system, t.config().to_dict(), str(t.out)) for t in todo]
     if client is not None:
         from distributed import as_completed as dask_completed
 
-        futures = [client.submit(run_task, c, o, pure=False) for c, o in args]
+        futures = [client.submit(run_task, *a, pure=False) for a in args]
         for i, fut in enumerate(dask_completed(futures), 1):
             results.append(fut.result())
             report(i, results[-1])
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(run_task, c, o) for c, o in args]
+            futures = [pool.submit(run_task, *a) for a in args]
             for i, fut in enumerate(as_completed(futures), 1):
                 results.append(fut.result())
                 report(i, results[-1])

@@ -1,4 +1,7 @@
-"""The `Problem` record: everything the learner needs to know about one benchmark system.
+"""The `Problem` record: everything the learner needs to know about one system.
+
+A user's own system is a `Problem` in the user's own file (README, "Your own system"); the
+record checks itself on construction and names the offending field.
 
 Layouts (see NOTATION.md):
 
@@ -14,6 +17,9 @@ Layouts (see NOTATION.md):
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -22,7 +28,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Problem:
-    """One benchmark system. Arrays are stored as tuples so the record is hashable and frozen."""
+    """One system. Sequences are stored as tuples of floats (lists and arrays are accepted),
+    so the record is hashable and frozen; the graphs and the plant are cached by it."""
 
     name: str
     state_names: tuple[str, ...]
@@ -45,6 +52,29 @@ class Problem:
     #: physical constants, for display and provenance only.
     constants: tuple[tuple[str, float], ...] = ()
     description: str = ""
+    #: AEPILCO's fixed exploration weight for this system (the built-in systems: the paper's
+    #: section 4.3 values); None: ``--method aepilco`` then needs an explicit ``--alpha``.
+    default_alpha: float | None = None
+    #: draw(x) -> points (k, 2) of the mechanism at ODE state x (D0,), joined by lines in the
+    #: rollout animation; None: no animation (every other figure is still drawn).
+    draw: Callable | None = field(default=None, compare=False, repr=False)
+    #: Where the record was loaded from (a built-in name, FILE.py:NAME or module:ATTR), so a
+    #: run folder can find it again; set by problems.load_problem.
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        _check(self)
+
+    def settings(self) -> dict:
+        """Every compared field (not the functions, not ``source``) as JSON-friendly values:
+        what a run folder stores to recognise the system when it loads it again."""
+        out = {}
+        for f in dataclasses.fields(self):
+            if f.compare:
+                v = getattr(self, f.name)
+                out[f.name] = [list(r) if isinstance(r, tuple) else r for r in v] \
+                    if isinstance(v, tuple) else v
+        return out
 
     # ---- derived sizes and index sets -------------------------------------------------
     @property
@@ -111,3 +141,112 @@ class Problem:
         d = (self.augment(x) - np.asarray(self.cost_target)) @ np.asarray(self.cost_C).T
         d2 = np.sum(d * d, axis=-1)
         return np.mean([1.0 - np.exp(-d2 / (2.0 * w * w)) for w in self.cost_widths], axis=0)
+
+
+# ---- checks run on construction -------------------------------------------------------------
+def _floats(p: Problem, name: str, n: int | None = None, lo: float | None = None,
+            strict: bool = False) -> tuple[float, ...]:
+    """Field ``name`` as a tuple of finite floats (length n, each > lo or >= lo)."""
+    raw = getattr(p, name)
+    try:
+        vals = tuple(float(v) for v in np.asarray(raw, dtype=float).reshape(-1))
+        if np.ndim(raw) != 1:
+            raise ValueError
+    except (TypeError, ValueError):
+        raise ValueError(f"Problem {p.name!r}: {name} must be a sequence of numbers, "
+                         f"got {raw!r}") from None
+    if n is not None and len(vals) != n:
+        raise ValueError(f"Problem {p.name!r}: {name} must have {n} entries, got {len(vals)}")
+    if not vals:
+        raise ValueError(f"Problem {p.name!r}: {name} must not be empty")
+    for v in vals:
+        if not math.isfinite(v):
+            raise ValueError(f"Problem {p.name!r}: {name} must be finite, got {raw!r}")
+        if lo is not None and (v <= lo if strict else v < lo):
+            raise ValueError(f"Problem {p.name!r}: every entry of {name} must be "
+                             f"{'>' if strict else '>='} {lo}, got {raw!r}")
+    object.__setattr__(p, name, vals)
+    return vals
+
+
+def _names(p: Problem, name: str) -> None:
+    vals = getattr(p, name)
+    if isinstance(vals, str) or not all(isinstance(v, str) for v in vals) or not vals:
+        raise ValueError(f"Problem {p.name!r}: {name} must be a non-empty sequence of strings, "
+                         f"got {vals!r}")
+    object.__setattr__(p, name, tuple(vals))
+
+
+def _positive_int(p: Problem, name: str) -> None:
+    v = getattr(p, name)
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
+        raise ValueError(f"Problem {p.name!r}: {name} must be a positive integer, got {v!r}")
+    object.__setattr__(p, name, int(v))
+
+
+def _check(p: Problem) -> None:
+    if not isinstance(p.name, str) or not p.name.isidentifier():
+        raise ValueError(f"Problem name must be an identifier (letters, digits, _), got "
+                         f"{p.name!r}: it names files, folders and generated C functions")
+    _names(p, "state_names")
+    _names(p, "action_names")
+    D0, U = len(p.state_names), len(p.action_names)
+    idx = p.angle_idx
+    if (isinstance(idx, str) or not all(isinstance(i, numbers.Integral)
+                                        and not isinstance(i, bool) for i in idx)):
+        raise ValueError(f"Problem {p.name!r}: angle_idx must be a sequence of integers, "
+                         f"got {idx!r}")
+    bad = [int(i) for i in idx if not 0 <= i < D0]
+    if bad:
+        raise ValueError(f"Problem {p.name!r}: angle_idx {tuple(idx)} has {bad} out of range "
+                         f"for {D0} states {p.state_names}")
+    if len(set(idx)) != len(idx):
+        raise ValueError(f"Problem {p.name!r}: angle_idx {tuple(idx)} repeats an index")
+    object.__setattr__(p, "angle_idx", tuple(int(i) for i in idx))
+    D1 = D0 + 2 * len(p.angle_idx)
+    _floats(p, "u_max", U, 0.0, strict=True)
+    for name in ("dt",):
+        v = getattr(p, name)
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (
+                math.isfinite(v) and v > 0):
+            raise ValueError(f"Problem {p.name!r}: {name} must be a finite number > 0, "
+                             f"got {v!r}")
+        object.__setattr__(p, name, float(v))
+    _positive_int(p, "horizon")
+    _floats(p, "mu0", D0)
+    _floats(p, "s0_std", D0, 0.0)
+    rows = p.cost_C
+    if isinstance(rows, str) or np.ndim(rows) != 2 or len(rows) == 0:
+        raise ValueError(f"Problem {p.name!r}: cost_C must be a (K, {D1}) matrix (rows over "
+                         f"the augmented state), got {rows!r}")
+    C = np.asarray(rows, dtype=float)
+    if C.shape[1] != D1:
+        raise ValueError(f"Problem {p.name!r}: cost_C has width {C.shape[1]}, expected {D1} "
+                         f"(augmented state: {D0} states + sin/cos of {len(p.angle_idx)} "
+                         "angles)")
+    if not np.all(np.isfinite(C)):
+        raise ValueError(f"Problem {p.name!r}: cost_C must be finite")
+    object.__setattr__(p, "cost_C", tuple(tuple(float(v) for v in r) for r in C))
+    _floats(p, "cost_target", D1)
+    _floats(p, "cost_widths", None, 0.0, strict=True)
+    _positive_int(p, "n_centres")
+    _positive_int(p, "n_inducing")
+    for name, optional in (("ode", False), ("energy", True), ("draw", True)):
+        f = getattr(p, name)
+        if not (callable(f) or (optional and f is None)):
+            raise ValueError(f"Problem {p.name!r}: {name} must be a function"
+                             f"{' or None' if optional else ''}, got {f!r}")
+    try:
+        consts = tuple((str(k), float(v)) for k, v in p.constants)
+    except (TypeError, ValueError):
+        raise ValueError(f"Problem {p.name!r}: constants must be (name, number) pairs, "
+                         f"got {p.constants!r}") from None
+    bad = [k for k, v in consts if not math.isfinite(v)]
+    if bad:
+        raise ValueError(f"Problem {p.name!r}: constants {bad} are not finite")
+    object.__setattr__(p, "constants", consts)
+    a = p.default_alpha
+    if a is not None and (isinstance(a, bool) or not isinstance(a, numbers.Real)
+                          or not math.isfinite(a)):
+        raise ValueError(f"Problem {p.name!r}: default_alpha must be a finite number or None, "
+                         f"got {a!r}")

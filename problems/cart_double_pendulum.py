@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import casadi as ca
+import numpy as np
 
 from .base import Problem
 
@@ -82,6 +83,13 @@ def energy(x, m1=M1, m2=M2, m3=M3, l2=L2, l3=L3, g=G):
 
 
 # The reference cost uses chain lengths 1, 1 although the links are 0.6 m (scenarios.md, "sic"):
+def draw(x) -> np.ndarray:
+    """Cart, elbow and tip (3, 2) at state x (links upright at 0, leaning to -x for > 0)."""
+    px, th1, th2 = x[0], x[4], x[5]
+    p1 = np.array([px - L2 * np.sin(th1), L2 * np.cos(th1)])
+    return np.array([[px, 0.0], p1, p1 + [-L3 * np.sin(th2), L3 * np.cos(th2)]])
+
+
 # it only rescales the geometry; the minimum stays upright. Change here to use the true 0.6, 0.6.
 C1_COST, C2_COST = 1.0, 1.0
 CART_DOUBLE_PENDULUM = Problem(
@@ -106,6 +114,8 @@ CART_DOUBLE_PENDULUM = Problem(
     n_inducing=400,
     ode=ode,
     energy=energy,
+    draw=draw,
+    default_alpha=0.0002,  # paper section 4.3
     constants=(
         ("m1", M1),
         ("m2", M2),

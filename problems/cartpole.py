@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 from .base import Problem
 
@@ -29,6 +30,12 @@ def energy(x, M=M_CART, m=M_POLE, l=L_POLE, g=G):
     return (M + m) * xd**2 / 2 + m * l**2 * thd**2 / 6 + m * l * (xd * thd - g) * ca.cos(th) / 2
 
 
+def draw(x) -> np.ndarray:
+    """Cart and pole tip (2, 2) at state x (pole hangs down at th = 0)."""
+    px, th = x[0], x[3]
+    return np.array([[px, 0.0], [px + L_POLE * np.sin(th), -L_POLE * np.cos(th)]])
+
+
 L_COST = 0.5
 CARTPOLE = Problem(
     name="cartpole",
@@ -48,6 +55,8 @@ CARTPOLE = Problem(
     n_inducing=300,
     ode=ode,
     energy=energy,
+    draw=draw,
+    default_alpha=0.3,  # paper section 4.3
     constants=(("M", M_CART), ("m", M_POLE), ("l", L_POLE), ("b", B_FRICTION), ("g", G)),
     description="cart pole swing-up: force on the cart, pendulum from hanging to upright",
 )

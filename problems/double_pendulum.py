@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 
 from .base import Problem
-from .pendubot import two_link_energy, two_link_ode
+from .pendubot import two_link_energy, two_link_ode, two_link_points
 
 M1, M2, L1, L2, G = 0.5, 0.5, 0.5, 0.5, 9.82
 
@@ -21,6 +21,11 @@ def ode(x, u, m1=M1, m2=M2, l1=L1, l2=L2, g=G):
 def energy(x, m1=M1, m2=M2, l1=L1, l2=L2, g=G):
     """Total mechanical energy; conserved when u = 0 (no friction in this model)."""
     return two_link_energy(x, m1=m1, m2=m2, l1=l1, l2=l2, g=g)
+
+
+def draw(x):
+    """Pivot, elbow and tip (3, 2) at state x (0 = upright)."""
+    return two_link_points(x, L1, L2)
 
 
 L1_COST, L2_COST = 0.5, 0.5
@@ -46,6 +51,8 @@ DOUBLE_PENDULUM = Problem(
     n_inducing=300,
     ode=ode,
     energy=energy,
+    draw=draw,
+    default_alpha=0.001,  # paper section 4.3
     constants=(("m1", M1), ("m2", M2), ("l1", L1), ("l2", L2), ("g", G)),
     description="double pendulum swing-up: torques on both joints, from hanging to upright",
 )

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import casadi as ca
+import numpy as np
 
 from .base import Problem
 
@@ -46,6 +47,13 @@ def two_link_energy(x, m1=M1, m2=M2, l1=L1, l2=L2, g=G):
     return kin + pot
 
 
+def two_link_points(x, l1=L1, l2=L2) -> np.ndarray:
+    """Pivot, elbow and tip (3, 2) of the two-link chain at state x (0 = upright)."""
+    th1, th2 = x[2], x[3]
+    p1 = np.array([l1 * np.sin(th1), l1 * np.cos(th1)])
+    return np.array([[0.0, 0.0], p1, p1 + [l2 * np.sin(th2), l2 * np.cos(th2)]])
+
+
 def ode(x, u, m1=M1, m2=M2, l1=L1, l2=L2, g=G):
     """xdot (4,) for state x = [thd1, thd2, th1, th2] (4,) and inner-joint torque u (1,)."""
     return two_link_ode(x, u[0], 0.0, m1=m1, m2=m2, l1=l1, l2=l2, g=g)
@@ -79,6 +87,8 @@ PENDUBOT = Problem(
     n_inducing=300,
     ode=ode,
     energy=energy,
+    draw=two_link_points,
+    default_alpha=0.005,  # paper section 4.3
     constants=(("m1", M1), ("m2", M2), ("l1", L1), ("l2", L2), ("g", G)),
     description="pendubot swing-up: torque on the inner joint, both links from hanging to upright",
 )

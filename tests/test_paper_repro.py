@@ -96,21 +96,23 @@ def test_decaying_alpha_with_the_papers_omegas_is_pilco():
     numerically zero, so the AEPILCO objective and its gradient equal PILCO's bit for bit."""
     import numpy as np
 
-    from aepilco_sym.api import make_objective
-    from aepilco_sym.synthetic import cartpole_gp_data
+    from aepilco_sym.objective import make_objective
+    from aepilco_sym.problems import CARTPOLE
+
+    from reference.synthetic import cartpole_gp_data
 
     X, Y, hyp = cartpole_gp_data(np.random.default_rng(3), 40)
-    pilco = make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=5, H=10)
+    pilco = make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=5, H=10)
     theta = pilco.initial_params()
     J0, g0 = pilco.value_and_grad(theta)
     for system in ("pendubot", "double_pendulum", "cart_double_pendulum"):
-        a1 = make_config(system, "aepilco-decay", 0).alpha_at(1)
+        a1 = make_config(system, "aepilco-decay", 0).alpha_at(1, None)
         assert 0 <= a1 < 1e-40
-        J, g = make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=5, H=10,
+        J, g = make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=5, H=10,
                               alpha=a1).value_and_grad(theta)
         assert J == J0 and np.array_equal(g, g0)
     # while a small but representable alpha does change them (the test can fail)
-    J, g = make_objective("cartpole", X, Y, log_hyp=hyp, n_centres=5, H=10,
+    J, g = make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=5, H=10,
                           alpha=1e-9).value_and_grad(theta)
     assert J != J0 and not np.array_equal(g, g0)
 

@@ -135,7 +135,7 @@ def test_bad_inputs_raise_value_error():
         plant.simulate(p, p.m0, lambda x, t: np.array([np.nan if t == 2 else 0.0]), 5, rng)
     with pytest.raises(ValueError, match="u must have shape"):
         plant.step(p, p.m0, np.zeros((1, 1)))
-    with pytest.raises(ValueError, match="x must be finite"):
+    with pytest.raises(ValueError, match="x contains a non-finite"):
         plant.step(p, [np.inf, 0, 0, 0], [0.0])
     with pytest.raises(ValueError, match="problem"):
         plant.step("cartpole", p.m0, [0.0])

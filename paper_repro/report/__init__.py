@@ -5,7 +5,7 @@
 
 Definitions (written into REPRODUCTION.md too):
 - trials to success: the first controlled trial whose real cost stays below 0.1 over its last
-  10 steps (aepilco_sym.learner.SuccessRule); a run that never succeeds counts as
+  10 steps (aepilco_sym.learning.SuccessRule); a run that never succeeds counts as
   budget + 1 in medians and paired tests ("> budget" when the median lands there).
 - convergent trial: that first successful trial; Table 6's distance is the Euclidean norm of
   (predicted E[c_t] - real c_t) over its steps, as the paper.

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")  # files only, no display (aepilco_sym.plots, loaded with run.py, does too)
+matplotlib.use("Agg")  # files only, no display (aepilco_sym.runs.plots does too)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 

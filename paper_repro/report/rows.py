@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from aepilco_sym.learner import LearnerConfig, trials_to_success
-from aepilco_sym.runio import load_trials
+from aepilco_sym.learning import trials_to_success
+from aepilco_sym.runs import load_trials, read_run
 
 from ..configs import METHODS, SYSTEMS, parse_method
 
@@ -54,19 +53,19 @@ def collect(root: Path) -> list[RunRow]:
                 recs = load_trials(run) if (run / "trials.jsonl").exists() else []
                 if not recs:
                     continue
-                cfg = json.loads((run / "config.json").read_text())["config"]
+                cfg = read_run(run).config
                 first, stayed = trials_to_success(recs)
                 ctrl = [r for r in recs if r.trial > 0]
                 conv = next((r for r in ctrl if r.trial == first), None)
                 upto = [r for r in ctrl if first is None or r.trial <= first]
                 tail = SYSTEMS[system].tail_steps
                 rows.append(RunRow(
-                    system=system, method=method, seed=cfg["seed"],
-                    alpha=cfg["alpha"] if cfg["method"] == "aepilco" else 0.0,
-                    alpha_decay=cfg["alpha_decay"], literal_sign=cfg["literal_sign"],
-                    budget=cfg["trials"], trials_done=recs[-1].trial,
-                    complete=LearnerConfig.from_dict(cfg).finished(recs),
-                    stopped_early=recs[-1].trial < cfg["trials"],
+                    system=system, method=method, seed=cfg.seed,
+                    alpha=cfg.alpha if cfg.method == "aepilco" else 0.0,
+                    alpha_decay=cfg.alpha_decay, literal_sign=cfg.literal_sign,
+                    budget=cfg.trials, trials_done=recs[-1].trial,
+                    complete=cfg.finished(recs),
+                    stopped_early=recs[-1].trial < cfg.trials,
                     trials_to_success=first, stayed_solved=stayed,
                     distance=(float(np.linalg.norm(conv.pred_cost - conv.real_cost))
                               if conv is not None else None),

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from aepilco_sym.problems import PROBLEMS
+
 from ..configs import SYSTEMS, make_config
 from .rows import SEARCH_ENDS, RunRow, present_methods
 
@@ -91,7 +93,8 @@ def tables(rows: list[RunRow]) -> dict:
             tests[method] = {"pairs": len(seeds), "median_method_minus_pilco": float(np.median(d)),
                              "wilcoxon_p": p}
         out[system] = {"methods": per, "paired": tests, "paper_trials": setup.paper_trials,
-                       "decay_alpha_1": make_config(system, "aepilco-decay", 0).alpha_at(1),
+                       "decay_alpha_1": make_config(system, "aepilco-decay", 0).alpha_at(
+                           1, PROBLEMS[system].default_alpha),
                        "omega": setup.omega,
                        "paper_distance": setup.paper_distance, "paper_time": setup.paper_time}
     return out

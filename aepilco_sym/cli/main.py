@@ -1,0 +1,37 @@
+"""The ``aepilco`` command: ``run``, ``list`` and ``codegen``.
+
+A system is named once, here: a built-in name, FILE.py:NAME or module:NAME
+(problems.load_problem); everything below receives the Problem object. Bad input prints a
+message and exits with code 2 before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import codegen, run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="aepilco", description="PILCO / AEPILCO with exact "
+                                 "symbolic derivatives")
+    sub = ap.add_subparsers(dest="command", required=True)
+    run.add_parser(sub)
+    sub.add_parser("list", help="list the built-in systems and their key settings")
+    codegen.add_parser(sub)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    if a.command == "list":
+        return run.cmd_list()
+    if a.command == "codegen":
+        return codegen.cmd_codegen(a, ap)
+    return run.cmd_run(a, ap)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""``aepilco run SYSTEM [...]`` (learn, into a resumable run folder) and ``aepilco list``."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ..learning.config import METHODS, LearnerConfig
+from ..learning.optimizer import METHODS as OPTIMIZERS
+from ..learning.records import TrialRecord, trials_to_success
+from ..objective.numeric import RUNTIME_BACKENDS
+from ..policy.make import POLICY_KINDS
+from ..problems import PROBLEMS, load_problem
+from ..runs import folder
+from ..runs.runner import run_to_folder
+from .args import finite, int_at_least
+
+#: Options a resumed run may change: they only say when the run ends.
+RESUMABLE = ("trials", "stop_after_success")
+#: Options that are LearnerConfig fields of the same name (defaults: LearnerConfig's).
+SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "trials", "seed",
+            "stop_after_success", "optimizer", "max_iter", "policy", "n_centres", "backend",
+            "c_objective")
+SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
+               "FILE.py:NAME or module:NAME")
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    run = sub.add_parser("run", help="learn a controller on one system")
+    run.add_argument("system", nargs="?", help=SYSTEM_HELP + " (not needed with --resume)")
+    # option defaults are None: LearnerConfig's defaults apply, and --resume can tell what
+    # was given
+    run.add_argument("--method", choices=METHODS, help="default pilco")
+    run.add_argument("--alpha", type=finite("--alpha"), default=None,
+                     help="exploration weight (alpha_0 with --alpha-decay); default: the "
+                     "system's default_alpha (the paper's value for the built-in systems)")
+    run.add_argument("--alpha-decay", type=finite("--alpha-decay"), default=None,
+                     metavar="OMEGA", help="alpha_t = alpha_0 exp(-OMEGA t) (paper Eq. 20)")
+    run.add_argument("--literal-sign", action="store_true",
+                     help="use Eq. 12's printed sign (alpha > 0 penalises entropy)")
+    run.add_argument("--trials", type=int_at_least("--trials"), default=None,
+                     help="controlled trials (default 10)")
+    run.add_argument("--seed", type=int_at_least("--seed", 0), help="default 0")
+    run.add_argument("--stop-after-success", type=int_at_least("--stop-after-success", 0),
+                     default=None, metavar="K",
+                     help="end the run K trials after the first solved one")
+    run.add_argument("--optimizer", choices=OPTIMIZERS, help="default bfgs (L-BFGS-B)")
+    run.add_argument("--max-iter", type=int_at_least("--max-iter"),
+                     help="policy optimiser iterations per trial (default 150)")
+    run.add_argument("--policy", choices=POLICY_KINDS, help="default rbf")
+    run.add_argument("--n-centres", type=int_at_least("--n-centres"), default=None)
+    run.add_argument("--backend", choices=RUNTIME_BACKENDS,
+                     help="where the N-sized moment-matching work runs (auto: compiled C "
+                     "if a compiler is on PATH, else the pure CasADi graph)")
+    run.add_argument("--c-objective", action="store_true",
+                     help="optimise with the code-generated C objective (compiled once per "
+                     "shape); same numbers")
+    run.add_argument("--out", type=Path, default=None,
+                     help="run folder (default runs/SYSTEM-METHOD-seedS); rerunning into it "
+                     "continues after the last finished trial")
+    run.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                     help="continue the run in DIR with its own settings (--trials and "
+                     "--stop-after-success may change when it ends)")
+    run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    return run
+
+
+def _given(a, name: str) -> bool:
+    """Whether option ``name`` was given (defaults are None, flags False; 0 counts)."""
+    v = getattr(a, name)
+    return v is not None and v is not False
+
+
+def _new_run(a, ap):
+    if a.system is None:
+        ap.error("run: give a system (or --resume DIR)")
+    try:
+        problem = load_problem(a.system)
+        config = LearnerConfig(**{k: getattr(a, k) for k in SETTINGS if _given(a, k)})
+        config.alpha_0(problem.default_alpha)
+    except ValueError as exc:
+        ap.error(str(exc))
+    out = a.out or Path("runs") / f"{problem.name}-{config.method}-seed{config.seed}"
+    return problem, config, out
+
+
+def _resumed_run(a, ap):
+    """The folder's own system and settings; only RESUMABLE options may be given."""
+    given = [k for k in (*SETTINGS, "out") if k not in RESUMABLE and _given(a, k)]
+    if given:
+        ap.error("--resume continues the run with its own settings; only --trials and "
+                 f"--stop-after-success may be given, not --{given[0].replace('_', '-')}")
+    try:
+        saved = folder.read_run(a.resume)
+        problem = load_problem(a.system) if a.system else saved.load_problem()
+    except (folder.RunFolderError, ValueError) as exc:
+        ap.error(f"--resume {a.resume}: {exc}")
+    if problem.name != saved.problem:
+        ap.error(f"--resume {a.resume} holds a {saved.problem} run, not {problem.name}")
+    changes = {k: getattr(a, k) for k in RESUMABLE if _given(a, k)}
+    return problem, dataclasses.replace(saved.config, **changes), a.resume
+
+
+def _summary_line(rec: TrialRecord) -> str:
+    if rec.trial == 0:
+        return (f"random rollouts: {len(rec.rollouts)} x {len(rec.real_cost)} steps, "
+                f"real sum c = {rec.real_cost.sum():.2f}")
+    return (f"trial {rec.trial:2d} | N={rec.n_train:4d} alpha={rec.alpha:.3g} | "
+            f"gp {rec.t_gp:5.1f}s opt {rec.t_opt:5.1f}s roll {rec.t_rollout:4.2f}s | "
+            f"predicted {rec.pred_cost.sum():6.2f}"
+            f" real {rec.real_cost.sum():6.2f} | {'SOLVED' if rec.success else 'not solved'}")
+
+
+def final_summary(records: list[TrialRecord], dt: float) -> str:
+    """Trials to success, the interaction time up to it and in the whole run, wall time."""
+    first, stayed = trials_to_success(records)
+
+    def seconds(recs):
+        return sum(len(r.u) for rec in recs for r in rec.rollouts) * dt
+
+    ctrl = [r for r in records if r.trial > 0]
+    wall = np.mean([r.t_gp + r.t_opt + r.t_rollout for r in ctrl]) if ctrl else 0.0
+    if first is None:
+        head = f"trials to success: not reached; interaction {seconds(records):.1f} s"
+    else:
+        head = (f"trials to success: {first}{' (stayed solved)' if stayed else ''}; "
+                f"interaction to success {seconds([r for r in records if r.trial <= first]):.1f}"
+                f" s (whole run {seconds(records):.1f} s)")
+    return f"{head}; mean wall time per trial {wall:.1f} s"
+
+
+def cmd_run(a, ap) -> int:
+    problem, config, out = _resumed_run(a, ap) if a.resume is not None else _new_run(a, ap)
+    try:
+        folder.check_run(out, problem, config)  # run_to_folder writes the folder, locked
+    except folder.RunFolderError as exc:
+        ap.error(str(exc))
+    history = folder.load_trials(out) if out.is_dir() else []
+    if history:
+        print(f"{out}: resuming after trial {history[-1].trial}")
+    print(f"{problem.name}: {config.method}, {config.trials} trials, seed {config.seed}, "
+          f"optimizer {config.optimizer} ({config.max_iter} iterations), output {out}")
+    bar = None
+
+    def progress(trial, n_eval, best):
+        nonlocal bar
+        if bar is None:
+            # disable=None: a live bar on a terminal, silent in logs and CI
+            bar = tqdm(desc=f"trial {trial} policy", unit="eval", leave=False,
+                       dynamic_ncols=True, disable=None)
+        bar.n = n_eval
+        bar.set_postfix(J=f"{best:.3f}", refresh=True)
+
+    def on_record(rec):
+        nonlocal bar
+        if bar is not None:
+            bar.close()
+            bar = None
+        tqdm.write(_summary_line(rec))
+
+    try:
+        records = run_to_folder(problem, config, out, plots=not a.no_plots, progress=progress,
+                                on_record=on_record)
+    except folder.RunFolderError as exc:  # busy, or the folder cannot be created
+        ap.error(str(exc))
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        done = folder.load_trials(out) if (out / folder.TRIALS).exists() else []
+        print(f"\ninterrupted; {max(len(done) - 1, 0)} finished trials are saved in {out}; "
+              "rerun the same command to continue", file=sys.stderr)
+        return 130
+    print(final_summary(records, problem.dt))
+    return 0
+
+
+def cmd_list() -> int:
+    print(f"{'system':22} {'state':28} {'U':>2} {'u_max':>10} {'dt':>5} {'H':>4} {'centres':>7} "
+          f"{'M_u':>4} {'width':>6} {'alpha':>7}")
+    for p in PROBLEMS.values():
+        alpha = "-" if p.default_alpha is None else f"{p.default_alpha:g}"
+        print(f"{p.name:22} {','.join(p.state_names):28} {p.n_actions:2d} "
+              f"{','.join(f'{u:g}' for u in p.u_max):>10} {p.dt:5.2f} {p.horizon:4d} "
+              f"{p.n_centres:7d} {p.n_inducing:4d} {','.join(f'{w:g}' for w in p.cost_widths):>6}"
+              f" {alpha:>7}")
+    print("\nM_u: inducing inputs of the sparse GP (used once N exceeds it); alpha: the default "
+          "exploration weight of --method aepilco (paper section 4.3).\nYour own system: "
+          "aepilco run FILE.py:NAME (README, 'Your own system').")
+    return 0

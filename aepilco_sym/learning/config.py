@@ -1,0 +1,156 @@
+"""Settings of a learning run (``LearnerConfig``) and what counts as success (``SuccessRule``).
+
+The system itself is not a setting: ``learn(problem, config)`` takes the Problem object, and a
+run folder stores where the problem came from beside the config (runs/folder.py).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from ..objective.numeric import RUNTIME_BACKENDS
+from ..policy.make import POLICY_KINDS
+from ..util.validate import finite_scalar, integer
+from .optimizer import METHODS as OPTIMIZERS
+from .records import TrialRecord, trials_to_success
+
+METHODS = ("pilco", "aepilco")
+
+#: Settings renamed since run folders were first written: old name -> new name.
+RENAMED = {"kernel": "backend", "compiled": "c_objective"}
+
+
+@dataclass(frozen=True)
+class SuccessRule:
+    """A trial succeeds when the real (noise-free) cost is below ``threshold`` at each of the
+    last ``hold_steps`` steps of its rollout (the paper: reach the target, hold >= 10 steps)."""
+
+    threshold: float = 0.1
+    hold_steps: int = 10
+
+    def __post_init__(self):
+        if not (math.isfinite(self.threshold) and self.threshold > 0):
+            raise ValueError(f"success threshold must be a positive number, got {self.threshold}")
+        integer(self.hold_steps, "hold_steps")
+
+    def __call__(self, real_cost: np.ndarray) -> bool:
+        tail = np.asarray(real_cost)[-self.hold_steps:]
+        return bool(len(tail) == self.hold_steps and np.all(tail < self.threshold))
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """Settings of one learning run (the system is passed to ``learn`` beside them)."""
+
+    method: str = "pilco"
+    """'pilco' (alpha = 0) or 'aepilco' (exploration weight alpha)."""
+    alpha: float | None = None
+    """AEPILCO's exploration weight (alpha_0 when decaying); None = the problem's
+    ``default_alpha`` (the paper's value for the built-in systems)."""
+    alpha_decay: float | None = None
+    """omega of alpha_t = alpha_0 exp(-omega t) (paper Eq. 20); None = fixed alpha."""
+    literal_sign: bool = False
+    """Use Eq. 12's printed sign (alpha > 0 penalises entropy) instead of rewarding entropy."""
+    trials: int = 10
+    """Number of controlled trials after the random rollouts."""
+    n_random: int = 1
+    """Number of random rollouts before trial 1."""
+    seed: int = 0
+    """Seed (>= 0) of every random number of the run: trial k draws from
+    default_rng([seed, k])."""
+    optimizer: str = "bfgs"
+    """'bfgs' (scipy L-BFGS-B) or 'ipopt'."""
+    max_iter: int = 150
+    """Policy optimiser iterations per trial (the reference: 150 line searches)."""
+    policy: str = "rbf"
+    """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
+    n_centres: int | None = None
+    """RBF centres; None = the problem's setting."""
+    backend: str = "auto"
+    """Where the N-sized moment-matching work runs: 'auto', 'compiled' or 'graph'."""
+    c_objective: bool = False
+    """Optimise with the code-generated C objective (codegen.CompiledObjective, compiled once
+    per shape and cached); same numbers, self-contained C."""
+    gp_max_iter: int = 300
+    """GP hyperparameter optimiser iterations (full GP)."""
+    fitc_max_iter: int = 100
+    """Iterations of the joint FITC optimisation (inducing inputs + hyperparameters)."""
+    success_threshold: float = 0.1
+    success_hold: int = 10
+    stop_after_success: int | None = None
+    """End the run this many trials after its first successful trial (0 = at it); None =
+    always run all ``trials``. Saves compute where only trials-to-success is wanted."""
+
+    def __post_init__(self):
+        for name, allowed in (("method", METHODS), ("optimizer", OPTIMIZERS),
+                              ("policy", POLICY_KINDS), ("backend", RUNTIME_BACKENDS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        for name in ("alpha", "alpha_decay"):
+            if getattr(self, name) is not None:
+                finite_scalar(getattr(self, name), name)
+        if self.alpha_decay is not None and self.alpha_decay < 0:
+            raise ValueError(f"alpha_decay must be >= 0, got {self.alpha_decay}")
+        if self.method == "pilco" and (self.alpha not in (None, 0.0)
+                                       or self.alpha_decay is not None):
+            raise ValueError("alpha and alpha_decay are settings of method 'aepilco', "
+                             f"got alpha={self.alpha!r}, alpha_decay={self.alpha_decay!r} "
+                             "with method 'pilco'")
+        for name in ("trials", "n_random", "max_iter", "gp_max_iter", "fitc_max_iter"):
+            integer(getattr(self, name), name)
+        integer(self.seed, "seed", 0)
+        if self.n_centres is not None:
+            integer(self.n_centres, "n_centres")
+            if self.policy != "rbf":
+                raise ValueError(f"n_centres is a setting of the RBF policy, not of "
+                                 f"{self.policy!r}")
+        if self.stop_after_success is not None:
+            integer(self.stop_after_success, "stop_after_success", 0)
+        SuccessRule(self.success_threshold, self.success_hold)
+
+    def success_rule(self) -> SuccessRule:
+        return SuccessRule(self.success_threshold, self.success_hold)
+
+    def finished(self, records: Sequence[TrialRecord]) -> bool:
+        """Whether a run with these records is over: all trials done, or the
+        ``stop_after_success`` trials after the first success are done."""
+        if records and records[-1].trial >= self.trials:
+            return True
+        first, _ = trials_to_success(records)
+        return (self.stop_after_success is not None and first is not None
+                and records[-1].trial >= first + self.stop_after_success)
+
+    def alpha_0(self, default_alpha: float | None) -> float:
+        """The exploration weight alpha_0: 0 for PILCO, else ``alpha`` or the problem's
+        ``default_alpha``; ValueError if AEPILCO has neither."""
+        if self.method == "pilco":
+            return 0.0
+        if self.alpha is not None:
+            return float(self.alpha)
+        if default_alpha is None:
+            raise ValueError("method 'aepilco' needs an exploration weight: this system has no "
+                             "default_alpha, so give alpha (aepilco run ... --alpha A)")
+        return float(default_alpha)
+
+    def alpha_at(self, trial: int, default_alpha: float | None) -> float:
+        """Exploration weight used in trial ``trial`` (1-based), paper Eq. 20 if decaying."""
+        a0 = self.alpha_0(default_alpha)
+        if self.method == "pilco" or self.alpha_decay is None:
+            return a0
+        return a0 * math.exp(-self.alpha_decay * trial)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> LearnerConfig:
+        """Inverse of to_dict for a saved config: renamed settings (RENAMED) are read under
+        their new names, settings added later take their defaults, and keys this version
+        does not know (such as the system, stored beside the config now) are ignored."""
+        d = {RENAMED.get(k, k): v for k, v in d.items()}
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in known})

@@ -1,0 +1,119 @@
+"""The learning loop (paper Algorithm 1): random rollouts, then per trial
+train the GP on all data -> optimise the policy on J -> run it on the true plant -> add data.
+
+The loop yields one ``TrialRecord`` per finished trial and neither prints nor writes files:
+the command line and runs/ do that. Every trial draws its random numbers from its own
+generator, ``default_rng([seed, trial])``, so a run resumed from saved records gives the same
+numbers as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable, Iterator, Sequence
+
+import numpy as np
+
+from ..codegen.compiled import CompiledObjective
+from ..gp.model import fit_gp
+from ..gp.settings import GPTrainSettings
+from ..objective.numeric import make_objective
+from ..plant import Rollout, random_policy, simulate
+from ..policy.make import actions, make_policy
+from ..problems.base import Problem
+from .config import LearnerConfig
+from .optimizer import optimize_policy
+from .records import TrialRecord
+
+log = logging.getLogger(__name__)
+
+
+def data_from_rollouts(problem: Problem, rollouts: Sequence[Rollout]):
+    """GP training set from rollouts: X (n, D) = [policy inputs of x_obs; u], Y = diffs."""
+    X = [problem.gp_inputs(r.x_obs[:-1], r.u) for r in rollouts]
+    Y = [np.diff(r.x_obs, axis=0) for r in rollouts]
+    return np.concatenate(X), np.concatenate(Y)
+
+
+def _nan_vec(n: int) -> np.ndarray:
+    return np.full(n, np.nan)
+
+
+def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord] = (),
+          progress: Callable[[int, int, float], None] | None = None) -> Iterator[TrialRecord]:
+    """Learn to control ``problem`` with ``config`` (or continue after ``history``); yields
+    one record per trial.
+
+    ``progress(trial, n_eval, best_J)`` is called during policy optimisation.
+    """
+    if not isinstance(problem, Problem):
+        raise ValueError(f"problem must be a Problem, got {problem!r}")
+    if not isinstance(config, LearnerConfig):
+        raise ValueError(f"config must be a LearnerConfig, got {config!r}")
+    p = problem
+    rule = config.success_rule()
+    config.alpha_0(p.default_alpha)  # an AEPILCO run without a weight fails here, not later
+    H = p.horizon
+    history = list(history)
+    if history and history[0].trial != 0:
+        raise ValueError("history must start with the random-rollout record (trial 0)")
+    if not history:
+        rng = np.random.default_rng([config.seed, 0])
+        t = time.perf_counter()
+        rolls = [simulate(p, rng.multivariate_normal(p.m0, p.S0), random_policy(p, rng), H, rng)
+                 for _ in range(config.n_random)]
+        nan = _nan_vec(H)
+        rec = TrialRecord(0, 0, 0.0, 0.0, 0.0, time.perf_counter() - t, "random", 0, 0,
+                          math.nan, math.nan, nan, nan, rolls[-1].cost[1:],
+                          rolls[-1].x_true[-1], rule(rolls[-1].cost[1:]), rolls)
+        history.append(rec)
+        yield rec
+    rollouts = [r for rec in history for r in rec.rollouts]
+    last = history[-1]
+    theta, hyp, Xu = last.theta, last.hyp, last.Xu
+    gp_settings = GPTrainSettings(max_iter=config.gp_max_iter)
+    fitc_settings = GPTrainSettings(max_iter=config.fitc_max_iter)
+    for k in range(last.trial + 1, config.trials + 1):
+        if config.finished(history):
+            return
+        rng = np.random.default_rng([config.seed, k])
+        X, Y = data_from_rollouts(p, rollouts)
+        t = time.perf_counter()
+        sparse = len(X) > p.n_inducing
+        gp = fit_gp(X, Y, seed=config.seed + k, hyp0=hyp, n_inducing=p.n_inducing,
+                    settings=fitc_settings if sparse else gp_settings,
+                    Xu0=Xu if (sparse and Xu is not None) else None)
+        t_gp = time.perf_counter() - t
+        alpha = config.alpha_at(k, p.default_alpha)
+        t = time.perf_counter()
+        obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
+                             literal_sign=config.literal_sign, backend=config.backend,
+                             policy=make_policy(p, config.policy, config.n_centres))
+        if config.c_objective:
+            obj = CompiledObjective(obj)
+        theta0 = obj.initial_params() if theta is None else theta
+        cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
+        res = optimize_policy(obj, theta0, method=config.optimizer, max_iter=config.max_iter,
+                              callback=cb)
+        t_opt = time.perf_counter() - t
+        theta = res.theta
+        parts = obj.breakdown(theta)
+        t = time.perf_counter()
+        def act(x_obs, _t, theta=theta, pol=obj.policy):
+            return actions(p, pol, theta, x_obs)[0]
+
+        roll = simulate(p, rng.multivariate_normal(p.m0, p.S0), act, H, rng)
+        t_roll = time.perf_counter() - t
+        real = roll.cost[1:]
+        hyp, Xu = gp.hyp, (gp.X if gp.sparse else None)
+        rec = TrialRecord(k, len(X), alpha, t_gp, t_opt, t_roll, res.status, res.n_iter,
+                          res.n_eval, res.J0, res.J, parts["Ec"],
+                          np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
+                          rule(real), [roll], hyp, Xu, theta, parts["logdet"],
+                          opt_failed=res.n_failed)
+        rollouts.append(roll)
+        history.append(rec)
+        log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)
+        yield rec

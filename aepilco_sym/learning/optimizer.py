@@ -1,0 +1,124 @@
+"""Policy optimisation on the objective graph: scipy L-BFGS-B or IPOPT (limited-memory).
+
+Both return the best parameters seen (copied at evaluation time, so later iterates cannot
+overwrite them), the history of J, and the solver's own status; a failure is reported in
+``status``/``success``, never swallowed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import minimize
+
+from ..util.tracker import BestTracker
+from ..util.validate import integer
+
+METHODS = ("bfgs", "ipopt")
+
+
+@dataclass
+class OptimResult:
+    """Outcome of one policy optimisation."""
+
+    theta: np.ndarray  # best parameters seen (n_params,)
+    J: float  # objective at theta
+    history: list[float] = field(default_factory=list)  # J per evaluation (IPOPT: per iterate);
+    # inf where J or its gradient was not finite
+    status: str = ""  # solver's status text
+    success: bool = False
+    n_iter: int = 0
+    n_eval: int = 0
+    J0: float = float("nan")
+    n_failed: int = 0  # evaluations with a non-finite J or gradient (told to the solver as large)
+
+
+def optimize_policy(objective, theta0, *, method: str = "bfgs", max_iter: int = 150,
+                    callback: Callable | None = None, ipopt_options: dict | None = None
+                    ) -> OptimResult:
+    """Minimise ``objective`` (an objective.Objective or codegen.CompiledObjective) from theta0.
+
+    method 'bfgs': scipy L-BFGS-B, ``max_iter`` iterations (each one line search, like the
+    reference's budget of 150 line searches). method 'ipopt': IPOPT with a limited-memory
+    Hessian on the same graph, ``max_iter`` iterations. ``callback(n_eval, J, best_J)``.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    integer(max_iter, "max_iter")
+    theta0 = np.asarray(theta0, float).copy()
+    tr = BestTracker(objective.value_and_grad, callback, warn=True)
+    J0, _ = tr(theta0)
+    if tr.best_x is None:
+        raise ValueError("the objective or its gradient is not finite at the initial "
+                         f"parameters (J = {tr.history[0]})")
+    if method == "bfgs":
+        res = minimize(tr, theta0, jac=True, method="L-BFGS-B",
+                       options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
+        status, success, nit = str(res.message), bool(res.success), int(res.nit)
+    else:
+        status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
+    return OptimResult(theta=tr.best_x, J=tr.best_value, history=tr.history, status=status,
+                       success=success, n_iter=nit, n_eval=len(tr.history), J0=J0,
+                       n_failed=tr.n_failed)
+
+
+class _IpoptIterates(ca.Callback):
+    """IPOPT iteration callback: hands every accepted iterate (x, f) to the tracker."""
+
+    def __init__(self, n: int, record: Callable):
+        ca.Callback.__init__(self)
+        self.n, self.record = n, record
+        self.construct("ipopt_iterates", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.n)
+        if name == "f":
+            return ca.Sparsity.dense(1)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.record(np.array(arg[0]).ravel(), float(arg[1]))
+        return [0]
+
+
+def _ipopt(objective, theta0, tr: BestTracker, max_iter: int, extra: dict | None):
+    """IPOPT through casadi.nlpsol on the symbolic J(theta; data).
+
+    Setup: limited-memory Hessian, no watchdog (its trial steps jumped into the flat,
+    saturated-cost region and stopped there as 'optimal'), every iterate recorded so the best
+    one is returned.
+    """
+    fns = objective.functions
+    theta = ca.MX.sym("theta", objective.n_params)
+    J = fns.breakdown(theta, *objective.data_args())[0]  # first derivatives only
+
+    cb = _IpoptIterates(objective.n_params, tr.record)
+    opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
+            "ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-6,
+            "ipopt.acceptable_tol": 1e-4, "ipopt.watchdog_shortened_iter_trigger": 0,
+            "ipopt.sb": "yes",
+            "iteration_callback": cb}
+    opts.update(extra or {})
+    solver = ca.nlpsol("policy_ipopt", "ipopt", {"x": theta, "f": J}, opts)
+    sol = solver(x0=theta0)
+    stats = solver.stats()
+    tr(np.array(sol["x"]).ravel())  # the end point through the same path as BFGS
+    return str(stats.get("return_status")), bool(stats.get("success")), int(
+        stats.get("iter_count", 0))

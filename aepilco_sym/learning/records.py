@@ -1,0 +1,64 @@
+"""What a learning run produces: one ``TrialRecord`` per finished trial, and the run's
+trials to success read off them."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..plant import Rollout
+
+
+@dataclass
+class TrialRecord:
+    """Everything about one finished trial (trial 0 = the random rollouts)."""
+
+    trial: int
+    n_train: int  # GP training points used to plan this trial (0 for the random rollouts)
+    alpha: float
+    t_gp: float
+    t_opt: float
+    t_rollout: float
+    opt_status: str
+    opt_iters: int
+    opt_evals: int
+    J0: float
+    J: float
+    pred_cost: np.ndarray  # (H,) E[c_t], t = 1..H
+    pred_cost_std: np.ndarray  # (H,) sqrt(Var[c_t])
+    real_cost: np.ndarray  # (H,) cost of the true state at t = 1..H (of the last rollout)
+    final_state: np.ndarray  # (D0,) true final state
+    success: bool
+    rollouts: list[Rollout] = field(default_factory=list)
+    hyp: np.ndarray | None = None  # GP hyperparameters used to plan this trial
+    Xu: np.ndarray | None = None  # FITC inducing inputs, if sparse
+    theta: np.ndarray | None = None  # policy parameters run in this trial
+    pred_logdet: np.ndarray | None = None  # (H,) predicted ln|Sigma_t|, t = 1..H
+    opt_failed: int | None = None  # policy-search evaluations with a non-finite J or gradient
+    # (None: not recorded, runs saved before this field existed)
+
+    def summary(self) -> dict:
+        """JSON-friendly scalars and short vectors (no rollouts)."""
+        out = {k: v for k, v in asdict(self).items()
+               if k not in ("rollouts", "hyp", "Xu", "theta", "pred_logdet")}
+        return {k: _jsonable(v) for k, v in out.items()}
+
+
+def _jsonable(v):
+    """numpy arrays to lists and NaN to None, so the JSON is strict."""
+    if isinstance(v, np.ndarray):
+        return [None if not np.isfinite(x) else float(x) for x in v.ravel()]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def trials_to_success(records: Sequence[TrialRecord]) -> tuple[int | None, bool]:
+    """First controlled trial that succeeded (None if none) and whether all later ones did."""
+    ctrl = [r for r in records if r.trial > 0]
+    first = next((r.trial for r in ctrl if r.success), None)
+    stayed = first is not None and all(r.success for r in ctrl if r.trial >= first)
+    return first, stayed

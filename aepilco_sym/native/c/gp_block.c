@@ -1,0 +1,444 @@
+/* The compiled GP-moments block: every N-sized part of gp_moments_expr in one call.
+
+   gp_moments_expr (the pure MX graph, the reference) spends most of its time outside the N x N
+   kernel: per output pair it forms zeta_a T, row sums, exponentials and N x N slices of iK, each
+   an MX node with its own adjoint. This block does all of it in one fused C function with a
+   hand-written exact reverse mode (adj1_<name>, found by CasADi's external):
+
+       inputs   X (N,D), m (D), beta (N,E), hyp (D+2,E),
+                iB (D, D*E)  blocks (S + Lambda_a)^-1,         ldGa (E)  ln|I + Lambda_a^-1/2 S ..|,
+                T (D, D*P)   blocks T_ab of the P = E(E+1)/2 pairs a <= b (row-major order),
+                ldG (P)      ln|G_ab|,                          [iK (N, N*E), latent GP only]
+       outputs  M (E), C (D,E), s (P) = beta_a^T Q_ab beta_b, [t (E) = tr(iK_a Q_aa)]
+
+   The D x D factorisations (iB, T, log-determinants) stay small SX Functions (blocks/gp_moments.py).
+   Symmetric D x D inputs are read through their symmetric part (M + M^T)/2, so the adjoints are
+   exact for any input. For a = b, L_aa is symmetric and only i <= j is evaluated (half the
+   exponentials); t then reads the upper triangle of iK_a as a symmetric matrix (gp/
+   symmetrises iK exactly), so the iK adjoint is that of the upper-triangle reading: 2 t_bar Q_ij
+   above the diagonal, t_bar Q_ii on it, 0 below. Everything else equals the graph to round-off.
+
+   Sizes and the exported name are macros that aepilco_sym prepends (native/gp_block.py):
+   N_ points, D_ input dimension, E_ outputs, LAT_ (1: latent GP, iK is an input; 0: the
+   policy's mean GP) and NAME. The defaults below only let this file be compiled on its own
+   (syntax and warning checks, tests/native/). */
+#ifndef N_
+#define N_ 8
+#define D_ 3
+#define E_ 2
+#define LAT_ 1
+#define NAME gp_block_standalone
+#endif
+#include <math.h>
+#include <string.h>
+#define casadi_real double
+#define casadi_int long long int
+#define EXPORT __attribute__((visibility("default")))
+#define CAT_(a, b) a##b
+#define CAT(a, b) CAT_(a, b)
+#define P_ (E_ * (E_ + 1) / 2)
+#define NIN (8 + LAT_)
+#define NOUT (3 + LAT_)
+
+static const casadi_int sp_X[3] = {N_, D_, 1}, sp_m[3] = {D_, 1, 1}, sp_beta[3] = {N_, E_, 1},
+    sp_hyp[3] = {D_ + 2, E_, 1}, sp_iB[3] = {D_, D_ * E_, 1}, sp_E[3] = {E_, 1, 1},
+    sp_T[3] = {D_, D_ * P_, 1}, sp_P[3] = {P_, 1, 1}, sp_iK[3] = {N_, N_ * E_, 1},
+    sp_C[3] = {D_, E_, 1}, sp_e_E[4] = {E_, 1, 0, 0}, sp_e_P[4] = {P_, 1, 0, 0};
+static casadi_int sp_e_C[3 + E_] = {D_, E_};  /* D x E, no nonzeros (zero-initialised) */
+static const casadi_int* sp_in(casadi_int i) {
+  static const casadi_int* s[] = {sp_X, sp_m, sp_beta, sp_hyp, sp_iB, sp_E, sp_T, sp_P, sp_iK};
+  return s[i];
+}
+static const casadi_int* sp_out(casadi_int i) {
+  static const casadi_int* s[] = {sp_E, sp_C, sp_P, sp_E};
+  return s[i];
+}
+static const casadi_int* sp_out_empty(casadi_int i) {  /* nominal outputs: not needed */
+  static const casadi_int* s[] = {sp_e_E, sp_e_C, sp_e_P, sp_e_E};
+  return s[i];
+}
+
+/* ---- shared preparation (recomputed by the reverse pass) ---- */
+typedef struct {
+  double nu[N_ * D_], zeta[E_][N_ * D_], lk[E_][N_], iell2[E_][D_], lsf2[E_];
+} prep_t;
+
+static void prepare(const double* X, const double* m, const double* hyp, prep_t* p) {
+  for (int d = 0; d < D_; ++d)
+    for (casadi_int i = 0; i < N_; ++i) p->nu[i + d * N_] = X[i + d * N_] - m[d];
+  for (int a = 0; a < E_; ++a) {
+    for (int d = 0; d < D_; ++d) p->iell2[a][d] = exp(-2 * hyp[d + a * (D_ + 2)]);
+    p->lsf2[a] = 2 * hyp[D_ + a * (D_ + 2)];
+    double* lk = p->lk[a];
+    for (casadi_int i = 0; i < N_; ++i) lk[i] = 0;
+    for (int d = 0; d < D_; ++d) {
+      const double w = p->iell2[a][d];
+      const double* nu = p->nu + d * N_;
+      double* z = p->zeta[a] + d * N_;
+      for (casadi_int i = 0; i < N_; ++i) { z[i] = nu[i] * w; lk[i] += nu[i] * z[i]; }
+    }
+    for (casadi_int i = 0; i < N_; ++i) lk[i] = p->lsf2[a] - lk[i] / 2;
+  }
+}
+
+static void sym(const double* M, double* S) {  /* S = (M + M^T) / 2, D x D column-major */
+  for (int d = 0; d < D_; ++d)
+    for (int e = 0; e < D_; ++e) S[d + e * D_] = 0.5 * (M[d + e * D_] + M[e + d * D_]);
+}
+
+/* R (N,D) = Z (N,D) Ts (D,D);  r[i] += R_i . Z_i / 2 */
+static void rowmul(const double* restrict Z, const double* restrict Ts, double* restrict R) {
+  for (int e = 0; e < D_; ++e) {
+    double* Re = R + e * N_;
+    for (casadi_int i = 0; i < N_; ++i) Re[i] = 0;
+    for (int d = 0; d < D_; ++d) {
+      const double t = Ts[d + e * D_];
+      const double* Zd = Z + d * N_;
+      for (casadi_int i = 0; i < N_; ++i) Re[i] += Zd[i] * t;
+    }
+  }
+}
+static void rowdot_half(const double* restrict A, const double* restrict Z,
+                        const double* restrict base, double shift, double* restrict r) {
+  for (casadi_int i = 0; i < N_; ++i) r[i] = base[i] + shift;
+  for (int d = 0; d < D_; ++d)
+    for (casadi_int i = 0; i < N_; ++i) r[i] += 0.5 * A[i + d * N_] * Z[i + d * N_];
+}
+
+/* ---- the N x N kernel, forward: s = wa^T Q wb, t = sum(W * Q); sym: i <= j only ---- */
+static void kern_fwd(const double* restrict A, const double* restrict B,
+                     const double* restrict u, const double* restrict v,
+                     const double* restrict wa, const double* restrict wb,
+                     const double* restrict W, int symm, double* s, double* t) {
+  double ss = 0, tt = 0;
+  for (casadi_int j = 0; j < N_; ++j) {
+    double bj[D_];
+    for (int d = 0; d < D_; ++d) bj[d] = B[j + d * N_];
+    const double vj = v[j];
+    const casadi_int n = symm ? j : N_;
+    const double* Wj = W ? W + j * N_ : 0;
+    double cs = 0, ct = 0;
+    if (Wj) {
+      for (casadi_int i = 0; i < n; ++i) {
+        double L = u[i] + vj;
+        for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
+        const double e = exp(L);
+        cs += wa[i] * e;
+        ct += Wj[i] * e;
+      }
+    } else {
+      for (casadi_int i = 0; i < n; ++i) {
+        double L = u[i] + vj;
+        for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
+        cs += wa[i] * exp(L);
+      }
+    }
+    if (symm) {
+      double L = u[j] + vj;
+      for (int d = 0; d < D_; ++d) L += A[j + d * N_] * bj[d];
+      const double e = exp(L);
+      ss += (2 * cs + wa[j] * e) * wb[j];
+      if (Wj) tt += 2 * ct + Wj[j] * e;
+    } else {
+      ss += cs * wb[j];
+      tt += ct;
+    }
+  }
+  *s = ss;
+  *t = tt;
+}
+
+/* ---- its reverse: G = (sb wa wb^T + tb W) * Q (doubled above the diagonal when sym);
+   ub = G 1, vb = G^T 1, Ab = G B, Bb = G^T A, wab, wbb; Wb = d t / d W (may be NULL) ---- */
+static void kern_adj(const double* restrict A, const double* restrict B,
+                     const double* restrict u, const double* restrict v,
+                     const double* restrict wa, const double* restrict wb,
+                     const double* restrict W, int symm, double sb, double tb,
+                     double* restrict Ab, double* restrict Bb, double* restrict ub,
+                     double* restrict vb, double* restrict wab, double* restrict wbb,
+                     double* restrict Wb) {
+  static double e[N_], g[N_];
+  const double f = symm ? 2.0 : 1.0;
+  for (casadi_int k = 0; k < N_ * D_; ++k) Ab[k] = 0;
+  for (casadi_int k = 0; k < N_; ++k) { ub[k] = 0; wab[k] = 0; }
+  for (casadi_int j = 0; j < N_; ++j) {
+    double bj[D_];
+    for (int d = 0; d < D_; ++d) bj[d] = B[j + d * N_];
+    const double vj = v[j], swbj = f * sb * wb[j], ftb = f * tb;
+    const casadi_int n = symm ? j + 1 : N_;  /* the diagonal is fixed up below */
+    const double* Wj = W ? W + j * N_ : 0;
+    for (casadi_int i = 0; i < n; ++i) {
+      double L = u[i] + vj;
+      for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
+      e[i] = exp(L);
+    }
+    double ejj = 0;
+    if (symm) { ejj = e[j]; e[j] = 0; }  /* strict upper part first */
+    if (Wb) {
+      double* Wbj = Wb + j * N_;
+      for (casadi_int i = 0; i < n; ++i) Wbj[i] = ftb * e[i];
+      for (casadi_int i = n; i < N_; ++i) Wbj[i] = 0;
+      if (symm) Wbj[j] = tb * ejj;
+    }
+    double gv = 0, gwb = 0;
+    if (Wj) {
+      for (casadi_int i = 0; i < n; ++i) {
+        const double gi = (swbj * wa[i] + ftb * Wj[i]) * e[i];
+        g[i] = gi; ub[i] += gi; gv += gi; wab[i] += swbj * e[i]; gwb += wa[i] * e[i];
+      }
+    } else {
+      for (casadi_int i = 0; i < n; ++i) {
+        const double gi = swbj * wa[i] * e[i];
+        g[i] = gi; ub[i] += gi; gv += gi; wab[i] += swbj * e[i]; gwb += wa[i] * e[i];
+      }
+    }
+    gwb *= f;
+    if (symm) {  /* diagonal element (j, j), weight 1 */
+      const double gjj = (sb * wb[j] * wa[j] + (Wj ? tb * Wj[j] : 0)) * ejj;
+      g[j] = gjj; ub[j] += gjj; gv += gjj; wab[j] += sb * wb[j] * ejj; gwb += wa[j] * ejj;
+    }
+    for (int d = 0; d < D_; ++d) {
+      const double* restrict Ad = A + d * N_;
+      double* restrict Abd = Ab + d * N_;
+      double acc = 0;
+      for (casadi_int i = 0; i < n; ++i) { Abd[i] += g[i] * bj[d]; acc += g[i] * Ad[i]; }
+      Bb[j + d * N_] = acc;
+    }
+    vb[j] = gv;
+    wbb[j] = sb * gwb;
+  }
+}
+
+/* ---- forward of the block ---- */
+static prep_t P0;
+static double Ar[N_ * D_], Ab_[N_ * D_], uu[N_], vv[N_];
+
+static void block_fwd(const double** arg, double** res) {
+  const double *X = arg[0], *m = arg[1], *beta = arg[2], *hyp = arg[3], *iB = arg[4],
+               *ldGa = arg[5], *T = arg[6], *ldG = arg[7], *iK = LAT_ ? arg[8] : 0;
+  prep_t* p = &P0;
+  prepare(X, m, hyp, p);
+  double Bs[D_ * D_];
+  for (int a = 0; a < E_; ++a) {  /* mean and input-output factor */
+    sym(iB + a * D_ * D_, Bs);
+    rowmul(p->nu, Bs, Ar);  /* Ar = nu Bs */
+    const double c0 = p->lsf2[a] - ldGa[a] / 2;
+    double Ma = 0, y[D_] = {0};
+    for (casadi_int i = 0; i < N_; ++i) {
+      double qf = 0;
+      for (int d = 0; d < D_; ++d) qf += Ar[i + d * N_] * p->nu[i + d * N_];
+      const double lb = exp(c0 - qf / 2) * beta[i + a * N_];
+      Ma += lb;
+      for (int d = 0; d < D_; ++d) y[d] += p->nu[i + d * N_] * lb;
+    }
+    if (res[0]) res[0][a] = Ma;
+    if (res[1])
+      for (int d = 0; d < D_; ++d) {
+        double c = 0;
+        for (int e = 0; e < D_; ++e) c += Bs[d + e * D_] * y[e];
+        res[1][d + a * D_] = c;
+      }
+  }
+  int k = 0;
+  for (int a = 0; a < E_; ++a)
+    for (int b = a; b < E_; ++b, ++k) {
+      double Ts[D_ * D_], s, t;
+      sym(T + k * D_ * D_, Ts);
+      rowmul(p->zeta[a], Ts, Ar);
+      rowdot_half(Ar, p->zeta[a], p->lk[a], -ldG[k] / 2, uu);
+      if (a == b) {
+        for (casadi_int i = 0; i < N_; ++i) vv[i] = uu[i] + ldG[k] / 2;
+      } else {
+        rowmul(p->zeta[b], Ts, Ab_);
+        rowdot_half(Ab_, p->zeta[b], p->lk[b], 0, vv);
+      }
+      const double* W = (LAT_ && a == b && (!res[3] ? 0 : 1)) ? iK + a * N_ * N_ : 0;
+      kern_fwd(Ar, p->zeta[b], uu, vv, beta + a * N_, beta + b * N_, W, a == b, &s, &t);
+      if (res[2]) res[2][k] = s;
+      if (W) res[3][a] = t;
+    }
+}
+
+/* ---- reverse of the block ---- */
+static double nub[N_ * D_], zb[E_][N_ * D_], lkb[E_][N_];
+static double Arb[N_ * D_], Abb[N_ * D_], Bcb[N_ * D_], ub_[N_], vb_[N_], wab[N_], wbb[N_];
+static double sX[N_ * D_], sbeta[N_ * E_], shyp[(D_ + 2) * E_], siB[D_ * D_ * E_], sE[E_],
+    sT[D_ * D_ * P_], sP[P_], sm[D_];
+
+static void block_adj(const double** arg, double** res) {
+  const double *X = arg[0], *m = arg[1], *beta = arg[2], *hyp = arg[3], *iB = arg[4],
+               *ldGa = arg[5], *T = arg[6], *ldG = arg[7], *iK = LAT_ ? arg[8] : 0;
+  const double** seed = arg + NIN + NOUT;
+  const double *Mb = seed[0], *Cb = seed[1], *sb = seed[2], *tb = LAT_ ? seed[3] : 0;
+  double *Xb = res[0] ? res[0] : sX, *mb = res[1] ? res[1] : sm,
+         *betab = res[2] ? res[2] : sbeta, *hypb = res[3] ? res[3] : shyp,
+         *iBb = res[4] ? res[4] : siB, *ldGab = res[5] ? res[5] : sE,
+         *Tb = res[6] ? res[6] : sT, *ldGb = res[7] ? res[7] : sP,
+         *iKb = LAT_ ? res[8] : 0;
+  prep_t* p = &P0;
+  prepare(X, m, hyp, p);
+  memset(nub, 0, sizeof nub);
+  memset(zb, 0, sizeof zb);
+  memset(lkb, 0, sizeof lkb);
+  memset(betab, 0, sizeof(double) * N_ * E_);
+  double iell2b[E_][D_], lsf2b[E_];
+  memset(iell2b, 0, sizeof iell2b);
+  memset(lsf2b, 0, sizeof lsf2b);
+  double Bs[D_ * D_], Bsb[D_ * D_];
+  for (int a = 0; a < E_; ++a) {  /* mean and C */
+    const double Mba = Mb ? Mb[a] : 0;
+    double Cba[D_];
+    for (int d = 0; d < D_; ++d) Cba[d] = Cb ? Cb[d + a * D_] : 0;
+    sym(iB + a * D_ * D_, Bs);
+    rowmul(p->nu, Bs, Ar);
+    const double c0 = p->lsf2[a] - ldGa[a] / 2;
+    double y[D_] = {0}, yb[D_];
+    for (casadi_int i = 0; i < N_; ++i) {  /* y = nu^T lb (needed for Bs_bar) */
+      double qf = 0;
+      for (int d = 0; d < D_; ++d) qf += Ar[i + d * N_] * p->nu[i + d * N_];
+      const double lb = exp(c0 - qf / 2) * beta[i + a * N_];
+      for (int d = 0; d < D_; ++d) y[d] += p->nu[i + d * N_] * lb;
+    }
+    for (int d = 0; d < D_; ++d) {
+      double c = 0;
+      for (int e = 0; e < D_; ++e) c += Bs[d + e * D_] * Cba[e];
+      yb[d] = c;  /* Bs symmetric */
+      for (int e = 0; e < D_; ++e) Bsb[d + e * D_] = Cba[d] * y[e];
+    }
+    double rsum = 0, nn[D_ * D_] = {0};
+    for (casadi_int i = 0; i < N_; ++i) {
+      double qf = 0, ny = 0;
+      for (int d = 0; d < D_; ++d) {
+        qf += Ar[i + d * N_] * p->nu[i + d * N_];
+        ny += p->nu[i + d * N_] * yb[d];
+      }
+      const double q = exp(c0 - qf / 2), be = beta[i + a * N_], lb = q * be;
+      const double lbb = Mba + ny;
+      betab[i + a * N_] += lbb * q;
+      const double r = lbb * lb;
+      rsum += r;
+      for (int d = 0; d < D_; ++d) {
+        nub[i + d * N_] += lb * yb[d] - r * Ar[i + d * N_];
+        for (int e = 0; e <= d; ++e) nn[d + e * D_] += r * p->nu[i + d * N_] * p->nu[i + e * N_];
+      }
+    }
+    for (int d = 0; d < D_; ++d)
+      for (int e = 0; e <= d; ++e) {
+        Bsb[d + e * D_] -= 0.5 * nn[d + e * D_];
+        if (e != d) Bsb[e + d * D_] -= 0.5 * nn[d + e * D_];
+      }
+    sym(Bsb, iBb + a * D_ * D_);
+    lsf2b[a] += rsum;
+    ldGab[a] = -rsum / 2;
+  }
+  int k = 0;
+  for (int a = 0; a < E_; ++a)
+    for (int b = a; b < E_; ++b, ++k) {
+      const double sbk = sb ? sb[k] : 0, tbk = (tb && a == b) ? tb[a] : 0;
+      double Ts[D_ * D_], Tsb[D_ * D_] = {0};
+      sym(T + k * D_ * D_, Ts);
+      const int symm = a == b;
+      rowmul(p->zeta[a], Ts, Ar);
+      rowdot_half(Ar, p->zeta[a], p->lk[a], -ldG[k] / 2, uu);
+      if (symm) {
+        memcpy(Ab_, Ar, sizeof Ar);
+        for (casadi_int i = 0; i < N_; ++i) vv[i] = uu[i] + ldG[k] / 2;
+      } else {
+        rowmul(p->zeta[b], Ts, Ab_);
+        rowdot_half(Ab_, p->zeta[b], p->lk[b], 0, vv);
+      }
+      const double* W = (LAT_ && symm) ? iK + a * N_ * N_ : 0;
+      double* Wb = (LAT_ && symm && iKb) ? iKb + a * N_ * N_ : 0;
+      kern_adj(Ar, p->zeta[b], uu, vv, beta + a * N_, beta + b * N_, W, symm, sbk, tbk,
+               Arb, Bcb, ub_, vb_, wab, wbb, Wb);
+      const double *za = p->zeta[a], *zbv = p->zeta[b];
+      double sumu = 0;
+      for (casadi_int i = 0; i < N_; ++i) {
+        sumu += ub_[i];
+        lkb[a][i] += ub_[i];
+        lkb[b][i] += vb_[i];
+        betab[i + a * N_] += wab[i];
+        betab[i + b * N_] += wbb[i];
+      }
+      ldGb[k] = -sumu / 2;
+      for (int d = 0; d < D_; ++d)
+        for (casadi_int i = 0; i < N_; ++i) {
+          const casadi_int id = i + d * N_;
+          Arb[id] += 0.5 * ub_[i] * za[id];
+          zb[a][id] += 0.5 * ub_[i] * Ar[id];
+          Abb[id] = 0.5 * vb_[i] * zbv[id];
+          zb[b][id] += 0.5 * vb_[i] * Ab_[id] + Bcb[id];
+        }
+      /* Ar = za Ts, Ab = zb Ts: Ts_bar = za^T Arb + zb^T Abb; z_bar += Arb Ts, Abb Ts */
+      for (int d = 0; d < D_; ++d)
+        for (int e = 0; e < D_; ++e) {
+          double acc = 0;
+          const double *zad = za + d * N_, *zbd = zbv + d * N_, *Are = Arb + e * N_,
+                       *Abe = Abb + e * N_;
+          for (casadi_int i = 0; i < N_; ++i) acc += zad[i] * Are[i] + zbd[i] * Abe[i];
+          Tsb[d + e * D_] = acc;
+          const double t = Ts[d + e * D_];
+          double* zad_b = zb[a] + d * N_;
+          double* zbd_b = zb[b] + d * N_;
+          for (casadi_int i = 0; i < N_; ++i) { zad_b[i] += Are[i] * t; zbd_b[i] += Abe[i] * t; }
+        }
+      sym(Tsb, Tb + k * D_ * D_);
+    }
+  for (int a = 0; a < E_; ++a) {  /* zeta_a = nu * iell2_a;  lk_a = lsf2_a - sum nu^2 iell2 / 2 */
+    double s = 0;
+    for (casadi_int i = 0; i < N_; ++i) s += lkb[a][i];
+    lsf2b[a] += s;
+    for (int d = 0; d < D_; ++d) {
+      const double w = p->iell2[a][d];
+      const double* nu = p->nu + d * N_;
+      const double* z = zb[a] + d * N_;
+      double acc = 0;
+      for (casadi_int i = 0; i < N_; ++i) {
+        nub[i + d * N_] += z[i] * w - lkb[a][i] * nu[i] * w;
+        acc += z[i] * nu[i] - 0.5 * lkb[a][i] * nu[i] * nu[i];
+      }
+      iell2b[a][d] += acc;
+    }
+    for (int d = 0; d < D_; ++d) hypb[d + a * (D_ + 2)] = -2 * p->iell2[a][d] * iell2b[a][d];
+    hypb[D_ + a * (D_ + 2)] = 2 * lsf2b[a];
+    hypb[D_ + 1 + a * (D_ + 2)] = 0;
+  }
+  for (int d = 0; d < D_; ++d) {
+    double s = 0;
+    for (casadi_int i = 0; i < N_; ++i) { Xb[i + d * N_] = nub[i + d * N_]; s += nub[i + d * N_]; }
+    mb[d] = -s;
+  }
+}
+
+EXPORT int NAME(const double** arg, double** res, casadi_int* iw, double* w, int mem) {
+  block_fwd(arg, res);
+  return 0;
+}
+EXPORT casadi_int CAT(NAME, _n_in)(void) { return NIN; }
+EXPORT casadi_int CAT(NAME, _n_out)(void) { return NOUT; }
+EXPORT const casadi_int* CAT(NAME, _sparsity_in)(casadi_int i) { return sp_in(i); }
+EXPORT const casadi_int* CAT(NAME, _sparsity_out)(casadi_int i) { return sp_out(i); }
+EXPORT const char* CAT(NAME, _name_in)(casadi_int i) {
+  static const char* n[] = {"X", "m", "beta", "hyp", "iB", "ldGa", "T", "ldG", "iK"};
+  return n[i];
+}
+EXPORT const char* CAT(NAME, _name_out)(casadi_int i) {
+  static const char* n[] = {"M", "C", "s", "t"};
+  return n[i];
+}
+/* reverse: inputs, nominal outputs (not needed), seeds; outputs: one adjoint per input */
+EXPORT int CAT(adj1_, NAME)(const double** arg, double** res, casadi_int* iw, double* w,
+                            int mem) {
+  block_adj(arg, res);
+  return 0;
+}
+EXPORT casadi_int CAT(CAT(adj1_, NAME), _n_in)(void) { return NIN + 2 * NOUT; }
+EXPORT casadi_int CAT(CAT(adj1_, NAME), _n_out)(void) { return NIN; }
+EXPORT const casadi_int* CAT(CAT(adj1_, NAME), _sparsity_in)(casadi_int i) {
+  if (i < NIN) return sp_in(i);
+  if (i < NIN + NOUT) return sp_out_empty(i - NIN);
+  return sp_out(i - NIN - NOUT);
+}
+EXPORT const casadi_int* CAT(CAT(adj1_, NAME), _sparsity_out)(casadi_int i) {
+  return sp_in(i);
+}

@@ -1,0 +1,83 @@
+"""The AEPILCO objective over the horizon (paper Eq. 12) as CasADi Functions.
+
+    J(theta) = sum_{t=1..H} E[c(x_t)]  -  alpha * sum_{t=1..H} ln|Sigma_t|      (default)
+    J(theta) = sum_{t=1..H} E[c(x_t)]  +  alpha * sum_{t=1..H} ln|Sigma_t|      (literal_sign)
+
+The default reads the paper's text (the entropy term is maximised, a larger alpha explores
+more): alpha > 0 *rewards* predicted state entropy. ``literal_sign=True`` is Eq. 12 exactly as
+printed, with J minimised (alpha > 0 then penalises spread). ln|Sigma_t| comes from a Cholesky
+factor of the symmetrised Sigma_t with pivots floored at blocks.linalg.PIVOT_FLOOR.
+The initial state is not counted (as in the original package).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+
+from .propagate import gp_data_symbols, step_function
+from .terms import exploration_term, stage_function
+
+HORIZON_MODES = ("inline", "call")
+INPUT_NAMES = ("theta", "m0", "S0", "X", "beta", "iK", "hyp", "Cc", "z", "alpha")
+
+
+@dataclass(frozen=True)
+class ObjectiveFunctions:
+    """The compiled pieces of one objective: breakdown and value+gradient Functions."""
+
+    breakdown: ca.Function  # inputs INPUT_NAMES -> J, Ec (H,), Vc (H,), logdet (H,), M, Sigma
+    value_grad: ca.Function  # inputs INPUT_NAMES -> J, dJ/dtheta (n_params,)
+    H: int
+    n_params: int
+
+
+@lru_cache(maxsize=8)  # data are inputs: trials with the same shapes reuse the graph
+def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
+                    horizon_mode: str = "inline", literal_sign: bool = False
+                    ) -> ObjectiveFunctions:
+    """Build J for ``problem`` with ``policy`` and N GP points (or inducing inputs).
+
+    ``backend``: 'graph' or 'compiled' (blocks/gp_moments.py).
+    ``horizon_mode``: 'inline' inlines the H step calls into one graph (cheapest gradient,
+    more memory); 'call' keeps them as call nodes of one ``propagate_step`` Function.
+    Output M is (D0, H) (column t-1 = mean of x_t); Sigma is (D0, D0*H), blocks side by side.
+    """
+    if horizon_mode not in HORIZON_MODES:
+        raise ValueError(f"horizon_mode must be one of {HORIZON_MODES}, got {horizon_mode!r}")
+    D0, E = problem.n_state, problem.n_state
+    theta = ca.MX.sym("theta", policy.n_params)
+    m0, S0 = ca.MX.sym("m0", D0), ca.MX.sym("S0", D0, D0)
+    gp, _ = gp_data_symbols(N, problem.n_gp_in, E)
+    K = len(problem.cost_C)
+    Cc, z = ca.MX.sym("Cc", K, problem.n_aug), ca.MX.sym("z", problem.n_aug)
+    alpha = ca.MX.sym("alpha")
+
+    step = step_function(problem, policy, N, backend)
+    stage = stage_function(problem)
+    pol = policy.prepare(theta)
+    # iK only enters tr(iK Q): stopping its derivative spares the reverse pass H * E slice
+    # adjoints of an N x N*E matrix. J is still differentiable in theta, m0, S0, X, beta, hyp.
+    gp_used = [gp[0], gp[1], ca.no_grad(gp[2]), gp[3]]
+    m, S = m0, S0
+    Ec, Vc, LD, Ms, Ss = [], [], [], [], []
+    for _ in range(H):
+        args = [m, S, *pol, *gp_used]
+        m, S = step.call(args, horizon_mode == "inline", False)
+        e, v, ld = stage(m, S, Cc, z)
+        Ec.append(e)
+        Vc.append(v)
+        LD.append(ld)
+        Ms.append(m)
+        Ss.append(S)
+    Ec, Vc, LD = ca.vertcat(*Ec), ca.vertcat(*Vc), ca.vertcat(*LD)
+    J = ca.sum1(Ec) + exploration_term(ca.sum1(LD), alpha, literal_sign)
+    ins = [theta, m0, S0, *gp, Cc, z, alpha]
+    breakdown = ca.Function("objective_breakdown", ins,
+                            [J, Ec, Vc, LD, ca.horzcat(*Ms), ca.horzcat(*Ss)],
+                            list(INPUT_NAMES), ["J", "Ec", "Vc", "logdet", "M", "Sigma"])
+    value_grad = ca.Function("objective_value_grad", ins, [J, ca.gradient(J, theta)],
+                             list(INPUT_NAMES), ["J", "dJ_dtheta"])
+    return ObjectiveFunctions(breakdown, value_grad, H, policy.n_params)

@@ -1,0 +1,140 @@
+"""``make_objective``: the AEPILCO objective of a problem as a ready-to-optimise object.
+
+The numeric side of graph.py: data converted to DM once, ``value_and_grad`` / ``breakdown``
+at a theta, and the choice of backend for the N-sized work (``resolve_backend``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..gp.model import GaussianProcess, fit_gp, gp_from_hyp
+from ..native.build import compiler
+from ..policy.rbf import RBFPolicy
+from ..problems.base import Problem
+from ..util.validate import as_array, finite_scalar, integer
+from .graph import ObjectiveFunctions, build_objective
+
+#: Where the N-sized work of moment matching runs: 'compiled' (the fused C block), 'graph'
+#: (the pure MX graph, the reference) or 'auto' (compiled if a C compiler is on PATH).
+RUNTIME_BACKENDS = ("auto", "compiled", "graph")
+
+
+def resolve_backend(backend: str) -> str:
+    """'auto' -> 'compiled' if a C compiler is on PATH, else 'graph'; others unchanged."""
+    if backend not in RUNTIME_BACKENDS:
+        raise ValueError(f"backend must be one of {RUNTIME_BACKENDS}, got {backend!r}")
+    if backend == "auto":
+        return "graph" if compiler() is None else "compiled"
+    return backend
+
+
+@dataclass
+class Objective:
+    """J(theta) and dJ/dtheta for one problem, GP and policy (paper Eq. 12).
+
+    Data enter the compiled Functions as inputs (converted to DM once here), so a new trial
+    with the same shapes reuses the graph.
+    """
+
+    problem: Problem
+    gp: GaussianProcess
+    policy: object  # RBFPolicy or LinearPolicy (policy/)
+    alpha: float
+    functions: ObjectiveFunctions
+    theta0: np.ndarray
+    m0: np.ndarray
+    S0: np.ndarray
+    literal_sign: bool = False
+    _data: list = field(default_factory=list, repr=False)
+
+    def __post_init__(self):
+        p = self.problem
+        self._data = [ca.DM(self.m0), ca.DM(self.S0), ca.DM(self.gp.X), ca.DM(self.gp.beta),
+                      ca.DM(self.gp.iK_stacked()), ca.DM(self.gp.hyp),
+                      ca.DM(np.asarray(p.cost_C, float)), ca.DM(np.asarray(p.cost_target)),
+                      ca.DM(self.alpha)]
+
+    @property
+    def n_params(self) -> int:
+        return self.policy.n_params
+
+    @property
+    def H(self) -> int:
+        return self.functions.H
+
+    def initial_params(self) -> np.ndarray:
+        return self.theta0.copy()
+
+    def _theta(self, theta) -> ca.DM:
+        return ca.DM(as_array(theta, "theta", (self.n_params,)))
+
+    def value_and_grad(self, theta) -> tuple[float, np.ndarray]:
+        """J (float) and dJ/dtheta (n_params,) at theta (n_params,)."""
+        J, g = self.functions.value_grad(self._theta(theta), *self._data)
+        return float(J), np.array(g).ravel()
+
+    def value(self, theta) -> float:
+        return float(self.functions.breakdown(self._theta(theta), *self._data)[0])
+
+    def breakdown(self, theta) -> dict:
+        """J and per-step E[c_t], Var[c_t], ln|Sigma_t| (H,), M_t (H, D0), Sigma_t (H, D0, D0)."""
+        J, Ec, Vc, LD, M, Sig = self.functions.breakdown(self._theta(theta), *self._data)
+        D0, H = self.problem.n_state, self.H
+        Sig = np.array(Sig).reshape(D0, H, D0).transpose(1, 0, 2)  # blocks side by side
+        return {"J": float(J), "Ec": np.array(Ec).ravel(), "Vc": np.array(Vc).ravel(),
+                "logdet": np.array(LD).ravel(), "M": np.array(M).T, "Sigma": Sig}
+
+    def rbf_params(self, centres, targets, log_lengthscales) -> np.ndarray:
+        """Pack centres (nc, P), targets (nc, U), log length-scales (P,) or (P, U) into theta."""
+        if not isinstance(self.policy, RBFPolicy):
+            raise ValueError(f"rbf_params needs an RBF policy, this objective has "
+                             f"{type(self.policy).__name__}")
+        return self.policy.pack(centres, targets, log_lengthscales)
+
+    def data_args(self) -> list:
+        """The DM inputs after theta, in objective.INPUT_NAMES order."""
+        return list(self._data)
+
+
+def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0, log_hyp=None,
+                   n_centres: int | None = None, H: int | None = None,
+                   literal_sign: bool = False, backend: str = "auto",
+                   horizon_mode: str = "inline", gp: GaussianProcess | None = None,
+                   policy=None) -> Objective:
+    """The objective of ``problem`` on dynamics data X (n, D), Y (n, E).
+
+    X rows are GP inputs in the problem's layout (cart pole: [x, xd, thd, sin th, cos th, u]),
+    Y rows the state differences (cart pole: [x, xd, thd, th]). ``log_hyp`` (D+2, E) fixes the
+    GP hyperparameters (no training). alpha weights the exploration term (> 0 rewards entropy;
+    ``literal_sign`` uses Eq. 12's printed sign instead). ``gp`` passes a fitted GP directly.
+    ``policy`` (policy/) defaults to the problem's RBF policy with ``n_centres`` centres; the
+    start theta is ``policy.initial_params(problem, default_rng(seed))``.
+    """
+    if not isinstance(problem, Problem):
+        raise ValueError(f"problem must be a Problem (e.g. aepilco_sym.problems.CARTPOLE), "
+                         f"got {problem!r}")
+    prob = problem
+    alpha = finite_scalar(alpha, "alpha")
+    D, E = prob.n_gp_in, prob.n_state
+    if gp is None:
+        X = as_array(X, "X", ("n", D))
+        Y = as_array(Y, "Y", (X.shape[0], E))
+        if log_hyp is not None:
+            gp = gp_from_hyp(X, Y, as_array(log_hyp, "log_hyp", (D + 2, E)))
+        else:
+            gp = fit_gp(X, Y, seed=seed, n_inducing=prob.n_inducing)
+    if policy is None:
+        if n_centres is not None:
+            integer(n_centres, "n_centres")
+        policy = RBFPolicy.for_problem(prob, n_centres)
+    elif n_centres is not None:
+        raise ValueError("give either policy or n_centres, not both")
+    H = prob.horizon if H is None else integer(H, "H")
+    fns = build_objective(prob, policy, gp.N, int(H), backend=resolve_backend(backend),
+                          horizon_mode=horizon_mode, literal_sign=literal_sign)
+    theta0 = policy.initial_params(prob, np.random.default_rng(seed))
+    return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign))

@@ -1,0 +1,57 @@
+"""One step of long-term prediction: p(x_t) -> p(x_{t+1}) by moment matching (PILCO).
+
+Steps, keeping one joint Gaussian over a growing vector (as the original package):
+ 1. augment x with [sin, cos] of its angles: joint over y = [x; trig(x)]     (blocks/trig.py)
+ 2. policy on y[policy_idx]: joint over [y; u], Cov[y, u] = Cov[y, y_pi] C_pi        (policy/)
+ 3. GP on g = [y[policy_idx]; u]: delta = x_{t+1} - x_t, Cov[x, delta] = Cov[x, g] C_gp
+ 4. x_{t+1} = x_t + delta: mean m + M_delta, covariance S + S_delta + Cov[x,delta] + Cov^T.
+No observation noise is added to the next-state covariance (as in the original package).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ..blocks.gp_moments import gp_moments_expr
+from ..blocks.trig import trig_function
+
+
+def _extend(m, S, idx, block):
+    """Append y = block(m[idx], S[idx, idx]) to the joint Gaussian (m, S)."""
+    M, Sy, C = block(m[idx], S[idx, idx])
+    q = S[:, idx] @ C  # Cov[everything so far, y]
+    return ca.vertcat(m, M), ca.vertcat(ca.horzcat(S, q), ca.horzcat(q.T, Sy))
+
+
+def step_expr(m, S, pol_data, gp_data, problem, policy, backend: str = "graph"):
+    """Symbolic next-state moments. m (D0,), S (D0,D0); gp_data = [X, beta, iK, hyp]."""
+    D0, D1 = problem.n_state, problem.n_aug
+    trig = trig_function(D0, tuple(problem.angle_idx))
+    m1, S1 = _extend(m, S, list(range(D0)), lambda mm, ss: trig(mm, ss))
+    pi = list(problem.policy_idx)
+    m2, S2 = _extend(m1, S1, pi, lambda mm, ss: policy.moments(mm, ss, pol_data, backend))
+    gi = pi + list(range(D1, D1 + problem.n_actions))
+    X, beta, iK, hyp = gp_data
+    Md, Sd, Cd = gp_moments_expr(m2[gi], S2[gi, gi], X, beta, hyp, iK, backend=backend)
+    Cxd = S2[:D0, gi] @ Cd  # Cov[x_t, delta]
+    Sn = S + Sd + Cxd + Cxd.T
+    return m + Md, (Sn + Sn.T) / 2
+
+
+def gp_data_symbols(N: int, D: int, E: int):
+    """MX symbols [X (N,D), beta (N,E), iK (N, N*E), hyp (D+2,E)] with their names."""
+    syms = [ca.MX.sym("X", N, D), ca.MX.sym("beta", N, E), ca.MX.sym("iK", N, N * E),
+            ca.MX.sym("hyp", D + 2, E)]
+    return syms, ["X", "beta", "iK", "hyp"]
+
+
+def step_function(problem, policy, N: int, backend: str = "graph") -> ca.Function:
+    """Function ``propagate_step(m, S, <policy data>, X, beta, iK, hyp) -> (m_next, S_next)``."""
+    D0 = problem.n_state
+    m, S = ca.MX.sym("m", D0), ca.MX.sym("S", D0, D0)
+    pol = [ca.MX.sym(n, *shp) for n, shp in zip(policy.data_names, policy.data_shapes(),
+                                                   strict=True)]
+    gp, gp_names = gp_data_symbols(N, problem.n_gp_in, D0)
+    mn, Sn = step_expr(m, S, pol, gp, problem, policy, backend)
+    return ca.Function("propagate_step", [m, S, *pol, *gp], [mn, Sn],
+                       ["m", "S", *policy.data_names, *gp_names], ["m_next", "S_next"])

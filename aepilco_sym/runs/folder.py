@@ -1,0 +1,258 @@
+"""A run folder on disk: config.json, trials.jsonl (one line per finished trial) and one
+trial_NNN.npz per trial with its data and policy. Every write goes to a temporary file first
+and is moved into place with os.replace, so a crash or Ctrl-C never leaves a half-written file;
+a trial counts as finished once its line is in trials.jsonl (written after its .npz).
+
+config.json holds the system (its name, and the spec that loads it again: a built-in name,
+FILE.py:NAME or module:NAME), the LearnerConfig, package versions and the git commit.
+``read_run`` is the one reader of it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: runs are not locked against each other
+    fcntl = None
+
+from .._version import __version__
+from ..learning.config import LearnerConfig
+from ..learning.records import TrialRecord
+from ..plant import Rollout
+from ..problems import PROBLEMS, load_problem
+from ..problems.base import Problem
+
+CONFIG = "config.json"
+TRIALS = "trials.jsonl"
+LOCK = ".lock"
+
+
+class RunFolderError(ValueError):
+    """The folder holds something this run must not overwrite or cannot continue."""
+
+
+class RunBusyError(RunFolderError):
+    """Another process is running this run folder."""
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+@contextmanager
+def run_lock(out: Path):
+    """Hold the run folder ``out`` exclusively while its run continues, so two processes
+    (two terminals, two grid runners) never write the same run. Raises RunBusyError at once
+    if another process holds it. The lock is the OS's (flock): it ends with the process, so
+    a crash leaves nothing stale."""
+    if fcntl is None:
+        yield
+        return
+    fd = os.open(Path(out) / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise RunBusyError(f"{out} is being run by another process; wait for it or "
+                             "stop it first") from None
+    try:
+        yield
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
+
+
+def versions() -> dict:
+    import casadi  # imported here: only run folders need their version strings
+    import scipy
+
+    return {"aepilco_sym": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
+            "scipy": scipy.__version__, "python": platform.python_version()}
+
+
+def git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).parent, timeout=5)
+        return out.stdout.strip() or None if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+_ENDING = ("trials", "stop_after_success")  # settings that only say when a run ends
+
+
+@dataclass(frozen=True)
+class SavedRun:
+    """What config.json of a run folder says."""
+
+    problem: str  # the system's name
+    problem_source: str | None  # spec that loads it (load_problem); None: given as an object
+    problem_settings: dict | None  # Problem.settings() when the run started (None: older)
+    config: LearnerConfig
+    versions: dict
+    git_commit: str | None
+
+    def load_problem(self) -> Problem:
+        """The run's system, loaded from ``problem_source`` and checked against the settings
+        the run started with."""
+        if self.problem_source is None:
+            raise RunFolderError(f"this run's system {self.problem!r} was passed as a Python "
+                                 "object, so the folder cannot load it; pass the Problem "
+                                 "(or FILE.py:NAME) explicitly")
+        try:
+            p = load_problem(self.problem_source)
+        except ValueError as exc:
+            raise RunFolderError(f"cannot load this run's system: {exc}") from None
+        if self.problem_settings is not None:
+            now = json.loads(json.dumps(p.settings()))
+            diff = sorted(k for k in set(now) | set(self.problem_settings)
+                          if now.get(k) != self.problem_settings.get(k))
+            if diff:
+                raise RunFolderError(f"{self.problem_source} is not the system this run "
+                                     f"started with (differs in {', '.join(diff)}); pass "
+                                     "that Problem explicitly")
+        return p
+
+
+def problem_source(problem: Problem) -> str | None:
+    """The spec that loads ``problem`` again: where it was loaded from, or the name of the
+    built-in system it is (same name and ODE function); None otherwise."""
+    if problem.source:
+        return problem.source
+    builtin = PROBLEMS.get(problem.name)
+    return problem.name if builtin is not None and builtin.ode is problem.ode else None
+
+
+def read_run(out: Path) -> SavedRun:
+    """config.json of the run folder ``out``; RunFolderError if there is none or it cannot be
+    read. Folders written before the system moved out of the config are read too."""
+    path = Path(out) / CONFIG
+    try:
+        payload = json.loads(path.read_text())
+        cfg = dict(payload["config"])
+        problem = payload.get("problem", cfg.get("problem"))
+        source = payload.get("problem_source", problem if "problem" not in payload else None)
+        config = LearnerConfig.from_dict(cfg)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise RunFolderError(f"{out}: no readable aepilco run there ({path}: {exc})") from None
+    if not isinstance(problem, str):
+        raise RunFolderError(f"{path} names no system")
+    return SavedRun(problem, source, payload.get("problem_settings"), config,
+                    payload.get("versions", {}), payload.get("git_commit"))
+
+
+def check_run(out: Path, problem: Problem, config: LearnerConfig) -> None:
+    """Raise RunFolderError unless ``out`` is free for this run or holds this run.
+
+    A folder with another system or another configuration (any setting but the number of
+    trials or ``stop_after_success`` differs: those only say when the run ends) is refused with
+    the differences named. Touches nothing.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise RunFolderError(f"--out {out} exists and is not a folder")
+    if (out / CONFIG).exists():
+        old = read_run(out)
+        if old.problem != problem.name:
+            raise RunFolderError(f"{out} holds a run of {old.problem!r}, not "
+                                 f"{problem.name!r}; choose another --out")
+        a, b = old.config.to_dict(), config.to_dict()
+        diff = sorted(k for k in a if k not in _ENDING and a[k] != b[k])
+        if diff:
+            what = ", ".join(f"{k}: {a[k]!r} there, {b[k]!r} now" for k in diff)
+            raise RunFolderError(f"{out} holds a different run ({what}); choose another --out")
+    elif out.exists() and any(p.name != LOCK for p in out.iterdir()):
+        raise RunFolderError(f"--out {out} is not empty and holds no aepilco run")
+
+
+def open_run(out: Path, problem: Problem, config: LearnerConfig, *, load: bool = True
+             ) -> list[TrialRecord]:
+    """Prepare ``out`` for this run (check_run, then create it and write config.json);
+    return the trials already finished there (an empty list when ``load`` is False).
+    A process that goes on to run the trials calls this while holding ``run_lock(out)``."""
+    out = Path(out)
+    check_run(out, problem, config)
+    out.mkdir(parents=True, exist_ok=True)
+    payload = {"problem": problem.name, "problem_source": problem_source(problem),
+               "problem_settings": problem.settings(), "config": config.to_dict(),
+               "versions": versions(), "git_commit": git_commit()}
+    _atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())
+    return load_trials(out) if load else []
+
+
+def save_trial(out: Path, rec: TrialRecord) -> None:
+    """Write trial_NNN.npz, then add its line to trials.jsonl (both atomically)."""
+    out = Path(out)
+    arrays = {"pred_cost": rec.pred_cost, "pred_cost_std": rec.pred_cost_std,
+              "real_cost": rec.real_cost, "final_state": rec.final_state}
+    for name in ("hyp", "Xu", "theta", "pred_logdet"):
+        if getattr(rec, name) is not None:
+            arrays[name] = getattr(rec, name)
+    for i, r in enumerate(rec.rollouts):
+        for f in ("x_true", "x_obs", "u", "cost"):
+            arrays[f"rollout{i}_{f}"] = getattr(r, f)
+    tmp = out / f"trial_{rec.trial:03d}.tmp.npz"
+    np.savez(tmp, **arrays)
+    os.replace(tmp, out / f"trial_{rec.trial:03d}.npz")
+    lines = [ln for ln in _read_lines(out) if json.loads(ln)["trial"] < rec.trial]
+    lines.append(json.dumps(rec.summary() | {"n_rollouts": len(rec.rollouts)}))
+    _atomic_write(out / TRIALS, ("\n".join(lines) + "\n").encode())
+
+
+def _read_lines(out: Path) -> list[str]:
+    path = Path(out) / TRIALS
+    return [ln for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
+
+
+def load_trials(out: Path) -> list[TrialRecord]:
+    """The finished trials of a run folder, in order, as TrialRecords."""
+    recs = []
+    for ln in _read_lines(out):
+        meta = json.loads(ln)
+        k = meta["trial"]
+        with np.load(Path(out) / f"trial_{k:03d}.npz") as z:
+            arr = {name: z[name] for name in z.files}
+        rolls = [Rollout(*(arr[f"rollout{i}_{f}"] for f in ("x_true", "x_obs", "u", "cost")))
+                 for i in range(meta["n_rollouts"])]
+        fields = {f: meta[f] for f in ("trial", "n_train", "alpha", "t_gp", "t_opt",
+                                       "t_rollout", "opt_status", "opt_iters", "opt_evals",
+                                       "J0", "J", "success")}
+        fields["J0"], fields["J"] = (float("nan") if v is None else v
+                                     for v in (fields["J0"], fields["J"]))
+        fields["opt_failed"] = meta.get("opt_failed")  # absent in older run folders
+        recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
+                                pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
+                                final_state=arr["final_state"], rollouts=rolls,
+                                hyp=arr.get("hyp"), Xu=arr.get("Xu"), theta=arr.get("theta"),
+                                pred_logdet=arr.get("pred_logdet")))
+    return recs
+
+
+def remove_if_unused(out: Path) -> None:
+    """Remove a folder this process created if no trial finished in it (only config.json
+    and the lock are there), so a run that fails at once leaves nothing half-made behind."""
+    out = Path(out)
+    if not out.is_dir() or (out / TRIALS).exists():
+        return
+    for name in (CONFIG, LOCK):
+        (out / name).unlink(missing_ok=True)
+    try:
+        out.rmdir()
+    except OSError:  # something else is in it: leave it
+        pass

@@ -1,0 +1,62 @@
+"""Rebuild, from a run folder alone, the objective a learning run optimised in one trial.
+
+Trial k planned on the rollouts of trials 0..k-1 with the GP hyperparameters (and FITC
+inducing inputs) saved in trial k's record, starting from trial k-1's policy. So the GP is
+rebuilt without training, and optimising from ``start`` repeats trial k's policy search
+exactly (same numbers, same evaluations), which is how a line-search failure or a
+non-finite probe in a long run can be examined afterwards.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..gp.model import fitc_from_hyp, gp_from_hyp
+from ..gp.settings import GPTrainSettings
+from ..learning.config import LearnerConfig
+from ..learning.loop import data_from_rollouts
+from ..learning.records import TrialRecord
+from ..objective.numeric import Objective, make_objective
+from ..policy.make import make_policy
+from ..problems.base import Problem
+from .folder import load_trials, read_run
+
+
+@dataclass
+class TrialReplay:
+    """Trial k of a saved run: its objective, its start and its recorded result."""
+
+    config: LearnerConfig
+    record: TrialRecord  # what the run saved for trial k
+    objective: Objective  # J(theta) as trial k's policy search saw it
+    start: np.ndarray  # the theta that search started from (n_params,)
+
+
+def replay_trial(out: Path, trial: int, problem: Problem | None = None) -> TrialReplay:
+    """The objective of controlled trial ``trial`` (>= 1) of the run saved in ``out``.
+
+    ``problem`` defaults to the system the folder names (loaded from its stored spec)."""
+    out = Path(out)
+    saved = read_run(out)
+    cfg = saved.config
+    p = saved.load_problem() if problem is None else problem
+    recs = load_trials(out)
+    done = [r.trial for r in recs]
+    if isinstance(trial, bool) or not isinstance(trial, int) or trial not in done[1:]:
+        raise ValueError(f"trial must be one of the finished controlled trials "
+                         f"{done[1:]} of {out}, got {trial!r}")
+    rec = recs[trial]
+    X, Y = data_from_rollouts(p, [r for prev in recs[:trial] for r in prev.rollouts])
+    if rec.Xu is not None:
+        gp = fitc_from_hyp(X, Y, rec.Xu, rec.hyp, GPTrainSettings(max_iter=cfg.fitc_max_iter))
+    else:
+        gp = gp_from_hyp(X, Y, rec.hyp)
+    obj = make_objective(p, None, None, gp=gp, alpha=rec.alpha, seed=cfg.seed,
+                         literal_sign=cfg.literal_sign, backend=cfg.backend,
+                         policy=make_policy(p, cfg.policy, cfg.n_centres))
+    prev = recs[trial - 1].theta
+    start = obj.initial_params() if prev is None else np.asarray(prev, float)
+    return TrialReplay(cfg, rec, obj, start)

@@ -1,0 +1,83 @@
+"""Run a learner configuration on a problem into a run folder (resuming what is there): the
+one place that ties the loop (learning/) to the disk (folder.py) and the figures (plots.py).
+Used by the ``aepilco`` command and by paper_repro's runner (locally or on Dask workers)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from ..learning.config import LearnerConfig
+from ..learning.loop import learn
+from ..learning.records import TrialRecord, trials_to_success
+from ..problems import load_problem
+from ..problems.base import Problem
+from . import folder
+from .plots import animate_rollout, plot_cost, plot_learning_curve, plot_states
+
+
+def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: bool = True,
+                  progress: Callable | None = None,
+                  on_record: Callable[[TrialRecord], None] | None = None) -> list[TrialRecord]:
+    """Continue (or start) the run of ``config`` on ``problem`` in ``out``; every finished
+    trial is saved before the next one starts. Returns all records. Raises
+    folder.RunFolderError when ``out`` holds another run, cannot be created, or another
+    process is running it (RunBusyError)."""
+    out = Path(out)
+    folder.check_run(out, problem, config)  # refuse before creating anything
+    config.alpha_0(problem.default_alpha)  # an AEPILCO run without a weight: before, too
+    created = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise folder.RunFolderError(f"cannot create the run folder {out}: "
+                                    f"{exc.strerror or exc}") from None
+    try:
+        with folder.run_lock(out):  # config and trials are written and read under the lock
+            folder.open_run(out, problem, config, load=False)
+            return _continue(problem, config, out, plots, progress, on_record)
+    except BaseException:
+        if created:
+            folder.remove_if_unused(out)  # nothing finished: leave no folder behind
+        raise
+
+
+def _continue(problem, config, out, plots, progress, on_record) -> list[TrialRecord]:
+    records = folder.load_trials(out)  # read under the lock: what is there now
+    for rec in learn(problem, config, history=list(records), progress=progress):
+        folder.save_trial(out, rec)
+        records.append(rec)
+        if on_record is not None:
+            on_record(rec)
+        if plots and rec.trial > 0:
+            plot_cost(rec, problem, out / "cost_latest.png")
+            plot_states(rec, problem, out / "states_latest.png")
+            plot_learning_curve(records, problem, out / "learning_curve.png")
+    if (plots and problem.draw is not None and len(records) > 1
+            and records[-1].trial > _gif_trial(out)):
+        animate_rollout(records[-1], problem, out / "rollout_latest.gif")
+        (out / ".gif_trial").write_text(str(records[-1].trial))
+    return records
+
+
+def _gif_trial(out: Path) -> int:
+    try:
+        return int((out / ".gif_trial").read_text())
+    except (OSError, ValueError):
+        return -1
+
+
+def run_task(problem_spec: str, config_dict: dict, out: str, plots: bool = False) -> dict:
+    """Picklable task for process pools and Dask workers: load the system from its spec, run,
+    then a small summary. BLAS is limited to one thread per task (tasks run side by side)."""
+    from threadpoolctl import threadpool_limits  # the worker's own setting, at task start
+
+    threadpool_limits(1)
+    try:
+        recs = run_to_folder(load_problem(problem_spec), LearnerConfig.from_dict(config_dict),
+                             Path(out), plots=plots)
+    except folder.RunBusyError:
+        return {"out": str(out), "busy": True}  # another runner has it; rerun picks it up
+    first, stayed = trials_to_success(recs)
+    return {"out": str(out), "trials_done": recs[-1].trial, "trials_to_success": first,
+            "stayed_solved": stayed, "busy": False}

@@ -1,0 +1,117 @@
+"""The learning loop and its settings: success rule, alpha schedule, stop rule, records."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from types import SimpleNamespace as R
+
+import numpy as np
+import pytest
+
+from aepilco_sym.learning import LearnerConfig, SuccessRule, learn, trials_to_success
+from aepilco_sym.problems import CARTPOLE
+
+
+def test_success_rule():
+    rule = SuccessRule(0.1, 10)
+    c = np.ones(40)
+    assert not rule(c)
+    c[-10:] = 0.05
+    assert rule(c)
+    c[-3] = 0.2
+    assert not rule(c)
+    assert not rule(np.zeros(5))  # shorter than the hold
+
+
+def test_alpha_schedule_and_config_checks():
+    assert LearnerConfig().alpha_at(3, 0.3) == 0.0
+    assert LearnerConfig(method="aepilco").alpha_at(1, CARTPOLE.default_alpha) == 0.3
+    cfg = LearnerConfig(method="aepilco", alpha=0.1, alpha_decay=0.2)
+    assert math.isclose(cfg.alpha_at(2, None), 0.1 * math.exp(-0.4))
+    for bad in ({"alpha": float("nan")}, {"alpha_decay": -1.0}, {"trials": 0},
+                {"optimizer": "sgd"}, {"method": "ppo"}, {"seed": -1}, {"seed": 1.5},
+                {"policy": "mlp"}, {"backend": "gpu"}, {"method": "pilco", "alpha": 0.2},
+                {"policy": "linear", "n_centres": 5}):
+        with pytest.raises(ValueError):
+            LearnerConfig(**bad)
+
+
+def test_aepilco_without_a_weight_is_a_clear_error():
+    """A system without default_alpha used to run AEPILCO at alpha = 0 silently."""
+    mine = dataclasses.replace(CARTPOLE, name="no_alpha", default_alpha=None)
+    with pytest.raises(ValueError, match="no default_alpha, so give alpha"):
+        next(learn(mine, LearnerConfig(method="aepilco", trials=1)))
+    assert LearnerConfig(method="aepilco", alpha=0.2).alpha_at(1, None) == 0.2
+
+
+def test_old_setting_names_are_read():
+    cfg = LearnerConfig.from_dict({"problem": "cartpole", "kernel": "graph", "compiled": True,
+                                   "trials": 3, "an_unknown_key": 1})
+    assert (cfg.backend, cfg.c_objective, cfg.trials) == ("graph", True, 3)
+
+
+def test_trials_to_success():
+    recs = [R(trial=0, success=False), R(trial=1, success=False), R(trial=2, success=True),
+            R(trial=3, success=True)]
+    assert trials_to_success(recs) == (2, True)
+    assert trials_to_success(recs + [R(trial=4, success=False)]) == (2, False)
+    assert trials_to_success(recs[:2]) == (None, False)
+
+
+def test_stop_after_success_ends_the_run():
+    marks = [R(trial=0, success=False), R(trial=1, success=False), R(trial=2, success=True)]
+    assert not LearnerConfig(trials=5).finished(marks)
+    assert LearnerConfig(trials=5, stop_after_success=0).finished(marks)
+    assert not LearnerConfig(trials=5, stop_after_success=2).finished(marks)
+    later = marks + [R(trial=3, success=False), R(trial=4, success=True)]
+    assert LearnerConfig(trials=9, stop_after_success=2).finished(later)
+    assert LearnerConfig(trials=4).finished(later)
+    assert not LearnerConfig(trials=1, stop_after_success=0).finished([])
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="stop_after_success"):
+            LearnerConfig(stop_after_success=bad)
+    # learn() yields nothing more once the history meets the stop rule
+    history = [R(trial=k, success=s.success, rollouts=[], theta=None, hyp=None, Xu=None)
+               for k, s in enumerate(marks)]
+    assert list(learn(CARTPOLE, LearnerConfig(trials=5, stop_after_success=0),
+                      history=history)) == []
+
+
+def test_learn_records_shapes():
+    cfg = LearnerConfig(trials=1, max_iter=3, n_centres=5, seed=1)
+    recs = list(learn(CARTPOLE, cfg))
+    assert [r.trial for r in recs] == [0, 1]
+    r = recs[1]
+    assert r.n_train == 40 and r.pred_cost.shape == r.real_cost.shape == (40,)
+    assert r.final_state.shape == (4,) and r.theta.shape == (5 * 5 + 5 + 5,)
+    assert r.hyp.shape == (8, 4) and r.Xu is None
+    assert np.all(r.pred_cost_std >= 0) and r.t_opt > 0 and r.opt_evals >= 1
+    assert np.allclose(r.real_cost, r.rollouts[0].cost[1:])
+
+
+def test_the_loop_runs_a_linear_policy():
+    """LinearPolicy (theta = [W (U,P); b]) through the same loop: the rollout is its own."""
+    recs = list(learn(CARTPOLE, LearnerConfig(trials=1, max_iter=3, policy="linear", seed=2)))
+    r = recs[1]
+    assert r.theta.shape == (CARTPOLE.n_policy_in + 1,)
+    W, b = r.theta[:-1], r.theta[-1]
+    x = r.rollouts[0].x_obs[5]
+    y = CARTPOLE.augment(x)[list(CARTPOLE.policy_idx)]
+    v = W @ y + b
+    assert r.rollouts[0].u[5, 0] == pytest.approx(10 * (9 * np.sin(v) + np.sin(3 * v)) / 8)
+
+
+def test_learn_refuses_names_for_problems():
+    with pytest.raises(ValueError, match="problem must be a Problem"):
+        next(learn("cartpole", LearnerConfig()))
+
+
+@pytest.mark.slow
+def test_learns_cartpole_swing_up_a_little():
+    """End to end: after a few trials the real cost is well below the random rollout's."""
+    cfg = LearnerConfig(trials=3, max_iter=60, n_centres=30, seed=0)
+    recs = list(learn(CARTPOLE, cfg))
+    random_cost = recs[0].real_cost.sum()
+    best = min(r.real_cost.sum() for r in recs[1:])
+    assert best < 0.7 * random_cost

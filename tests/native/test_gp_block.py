@@ -1,0 +1,139 @@
+"""The compiled GP-moments block (native/c/gp_block.c) against the pure graph of
+gp_moments_expr, and the shipped C sources on their own."""
+
+from __future__ import annotations
+
+import subprocess
+from importlib import resources
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from aepilco_sym.blocks.gp_moments import gp_moments_expr
+from aepilco_sym.native import compiler, gp_block_compiled
+
+from conftest import random_cov, random_gp, rel_err
+
+pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler")
+
+NAMES = ("m", "S", "X", "beta", "hyp", "iK")
+
+
+def _upper_sym(iK, N, E):
+    """iK read as E symmetric blocks from their upper triangles (what the block reads)."""
+    blocks = []
+    for a in range(E):
+        U = ca.triu(iK[:, a * N:(a + 1) * N])
+        blocks.append(U + U.T - ca.diag(ca.diag(U)))
+    return ca.horzcat(*blocks)
+
+
+def _problem(seed, N, D, E, S_zero=False):
+    rng = np.random.default_rng(seed)
+    gp = random_gp(rng, N, D, E)
+    m = 0.5 * rng.standard_normal(D)
+    S = np.zeros((D, D)) if S_zero else random_cov(rng, D, 0.4)
+    return [m, S, gp.X, gp.beta, gp.hyp, gp.iK_stacked()], rng
+
+
+def _eval(backend, vals, latent, weights, outputs="all", upper=False):
+    """Weighted sum of the chosen outputs and its gradient w.r.t. every input."""
+    N, D = vals[2].shape
+    E = vals[3].shape[1]
+    syms = [ca.MX.sym(n, *np.atleast_2d(v).shape if v.ndim > 1 else (v.size,))
+            for n, v in zip(NAMES, vals, strict=True)]
+    iK = (_upper_sym(syms[5], N, E) if upper else syms[5]) if latent else None
+    M, Sy, C = gp_moments_expr(*syms[:5], iK, backend=backend)
+    parts = {"M": M, "S_y": ca.vec(Sy), "C": ca.vec(C)}
+    keep = parts if outputs == "all" else {k: parts[k] for k in outputs}
+    out = ca.vertcat(*keep.values())
+    wts = ca.DM(weights[: out.shape[0]])
+    J = ca.dot(wts, out)
+    f = ca.Function("f", syms, [ca.vertcat(M, ca.vec(Sy), ca.vec(C)),
+                                *[ca.gradient(J, s) for s in syms]])
+    res = f(*vals)
+    return np.array(res[0]).ravel(), [np.array(r) for r in res[1:]]
+
+
+@pytest.mark.parametrize("N,D,E,latent,S_zero", [(31, 3, 3, True, False), (17, 6, 4, True, False),
+                                                 (40, 5, 1, False, False), (12, 2, 2, False, True),
+                                                 (25, 4, 2, True, True), (9, 1, 1, True, False)])
+def test_block_matches_graph(N, D, E, latent, S_zero):
+    vals, rng = _problem(N + D + E, N, D, E, S_zero)
+    w = rng.standard_normal(E + E * E + D * E)
+    v0, g0 = _eval("graph", vals, latent, w)
+    v1, g1 = _eval("compiled", vals, latent, w)
+    assert rel_err(v1, v0) < 1e-12
+    for name, a, b in zip(NAMES[:5], g1, g0, strict=False):
+        assert rel_err(a, b) < 1e-11, name
+    if latent:  # iK: the graph reading the upper triangles gives the same adjoint
+        _, gu = _eval("graph", vals, latent, w, upper=True)
+        assert rel_err(g1[5], gu[5]) < 1e-12
+        assert np.linalg.norm(g1[5]) > 0
+        assert rel_err(g1[5], g0[5]) > 1e-3  # ... which is not the full-matrix one
+
+
+@pytest.mark.parametrize("outputs", [("M",), ("C",), ("S_y",), ("M", "C")])
+def test_block_partial_outputs(outputs):
+    """Seeds CasADi leaves out (NULL) and outputs nobody reads are handled."""
+    N, D, E = 21, 3, 2
+    vals, rng = _problem(7, N, D, E)
+    w = rng.standard_normal(E + E * E + D * E)
+    v0, g0 = _eval("graph", vals, True, w, outputs)
+    v1, g1 = _eval("compiled", vals, True, w, outputs)
+    assert rel_err(v1, v0) < 1e-12
+    for name, a, b in zip(NAMES[:5], g1, g0, strict=False):
+        if np.linalg.norm(b) == 0:
+            assert np.linalg.norm(a) == 0, name
+        else:
+            assert rel_err(a, b) < 1e-11, name
+
+
+def test_block_nonsymmetric_matrix_inputs():
+    """iB and T are read through their symmetric parts: the adjoints are exact for any input."""
+    N, D, E = 15, 3, 2
+    P = E * (E + 1) // 2
+    rng = np.random.default_rng(11)
+    f = gp_block_compiled(N, D, E, True)
+    vals = [f.size_in(i) for i in range(f.n_in())]
+    vals = [0.3 * rng.standard_normal(s) for s in vals]
+    vals[4] += np.hstack([np.eye(D)] * E)  # iB, T near identity blocks: moderate exponents
+    vals[6] = 0.3 * vals[6] + np.hstack([0.5 * np.eye(D)] * P)
+    syms = [ca.MX.sym(f.name_in(i), *f.size_in(i)) for i in range(f.n_in())]
+    out = ca.vertcat(*[ca.vec(o) for o in f(*syms)])
+    w = ca.DM(rng.standard_normal(out.shape[0]))
+    J = ca.dot(w, out)
+    g = ca.Function("g", syms, [J, *[ca.gradient(J, s) for s in syms[4:8]]])
+    res = g(*vals)
+    for k, i in enumerate(range(4, 8)):  # iB, ldGa, T, ldG by central differences
+        x0 = np.array(vals[i], float)
+        fd = np.zeros_like(x0)
+        for idx in np.ndindex(x0.shape):
+            for sgn in (1, -1):
+                v = [np.array(a, float) for a in vals]
+                v[i][idx] += sgn * 1e-6
+                fd[idx] += sgn * float(g(*v)[0]) / 2e-6
+        assert rel_err(np.array(res[1 + k]), fd) < 1e-7, f.name_in(i)
+
+
+def test_loading_compiled_blocks_keeps_denormals():
+    """Loading a block must not switch the process to flush-to-zero (crtfastmath.o)."""
+    gp_block_compiled(7, 2, 2, True)
+    gp_block_compiled(7, 2, 1, False)
+    tiny = np.array([1e-310])
+    assert (tiny * 1.0)[0] == 1e-310 and (tiny / 3)[0] > 0
+
+
+@pytest.mark.parametrize("name, defines", [
+    ("gp_block.c", ["-DN_=5", "-DD_=2", "-DE_=3", "-DLAT_=1", "-DNAME=blk"]),
+    ("gp_block.c", ["-DN_=4", "-DD_=1", "-DE_=1", "-DLAT_=0", "-DNAME=blk"]),
+    ("gp_block.c", []),  # its own defaults
+    ("rbf_policy.c", []),
+])
+def test_shipped_c_sources_compile_cleanly(name, defines, tmp_path):
+    """The package's .c files are real C: -Wall -Werror, as any C tooling would see them."""
+    src = resources.files("aepilco_sym.native") / "c" / name
+    proc = subprocess.run([compiler(), "-std=c99", "-Wall", "-Werror", "-fsyntax-only",
+                           *defines, str(src)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
