@@ -1,0 +1,22 @@
+"""Runs on disk: the run folder (config.json, trials.jsonl, one .npz per trial), running a
+configuration into it (resumable, locked), replaying a saved trial's policy search, the
+learned policy of a folder, and the figures."""
+
+from .folder import (
+    RunBusyError,
+    RunFolderError,
+    SavedRun,
+    check_run,
+    load_trials,
+    open_run,
+    read_run,
+    run_lock,
+    save_trial,
+)
+from .policy import RunPolicy, load_run_policy
+from .replay import TrialReplay, replay_trial
+from .runner import run_task, run_to_folder
+
+__all__ = ["RunBusyError", "RunFolderError", "RunPolicy", "SavedRun", "TrialReplay",
+           "check_run", "load_run_policy", "load_trials", "open_run", "read_run",
+           "replay_trial", "run_lock", "run_task", "run_to_folder", "save_trial"]
