@@ -18,12 +18,13 @@ Layouts (see NOTATION.md):
 from __future__ import annotations
 
 import dataclasses
-import math
 import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from ..util.validate import as_array, finite_scalar, integer
 
 
 @dataclass(frozen=True)
@@ -144,109 +145,73 @@ class Problem:
 
 
 # ---- checks run on construction -------------------------------------------------------------
-def _floats(p: Problem, name: str, n: int | None = None, lo: float | None = None,
-            strict: bool = False) -> tuple[float, ...]:
-    """Field ``name`` as a tuple of finite floats (length n, each > lo or >= lo)."""
-    raw = getattr(p, name)
-    try:
-        vals = tuple(float(v) for v in np.asarray(raw, dtype=float).reshape(-1))
-        if np.ndim(raw) != 1:
-            raise ValueError
-    except (TypeError, ValueError):
-        raise ValueError(f"Problem {p.name!r}: {name} must be a sequence of numbers, "
-                         f"got {raw!r}") from None
-    if n is not None and len(vals) != n:
-        raise ValueError(f"Problem {p.name!r}: {name} must have {n} entries, got {len(vals)}")
-    if not vals:
-        raise ValueError(f"Problem {p.name!r}: {name} must not be empty")
-    for v in vals:
-        if not math.isfinite(v):
-            raise ValueError(f"Problem {p.name!r}: {name} must be finite, got {raw!r}")
-        if lo is not None and (v <= lo if strict else v < lo):
-            raise ValueError(f"Problem {p.name!r}: every entry of {name} must be "
-                             f"{'>' if strict else '>='} {lo}, got {raw!r}")
-    object.__setattr__(p, name, vals)
-    return vals
+def _floats(p: Problem, name: str, shape: tuple, lo: float | None = None,
+            strict: bool = False) -> None:
+    """Field ``name`` as finite floats of ``shape`` (util.validate), each > lo or >= lo;
+    stored back as (nested) tuples."""
+    arr = as_array(getattr(p, name), f"Problem {p.name!r}: {name}", shape)
+    if lo is not None and np.any(arr <= lo if strict else arr < lo):
+        raise ValueError(f"Problem {p.name!r}: every entry of {name} must be "
+                         f"{'>' if strict else '>='} {lo}, got {getattr(p, name)!r}")
+    object.__setattr__(p, name, tuple(tuple(float(v) for v in r) for r in arr)
+                       if arr.ndim == 2 else tuple(float(v) for v in arr))
 
 
 def _names(p: Problem, name: str) -> None:
     vals = getattr(p, name)
-    if isinstance(vals, str) or not all(isinstance(v, str) for v in vals) or not vals:
+    if isinstance(vals, str) or not vals or not all(isinstance(v, str) for v in vals):
         raise ValueError(f"Problem {p.name!r}: {name} must be a non-empty sequence of strings, "
                          f"got {vals!r}")
     object.__setattr__(p, name, tuple(vals))
-
-
-def _positive_int(p: Problem, name: str) -> None:
-    v = getattr(p, name)
-    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
-        raise ValueError(f"Problem {p.name!r}: {name} must be a positive integer, got {v!r}")
-    object.__setattr__(p, name, int(v))
 
 
 def _check(p: Problem) -> None:
     if not isinstance(p.name, str) or not p.name.isidentifier():
         raise ValueError(f"Problem name must be an identifier (letters, digits, _), got "
                          f"{p.name!r}: it names files, folders and generated C functions")
+    where = f"Problem {p.name!r}:"
     _names(p, "state_names")
     _names(p, "action_names")
     D0, U = len(p.state_names), len(p.action_names)
     idx = p.angle_idx
-    if (isinstance(idx, str) or not all(isinstance(i, numbers.Integral)
-                                        and not isinstance(i, bool) for i in idx)):
-        raise ValueError(f"Problem {p.name!r}: angle_idx must be a sequence of integers, "
-                         f"got {idx!r}")
+    if isinstance(idx, str) or not all(isinstance(i, numbers.Integral)
+                                       and not isinstance(i, bool) for i in idx):
+        raise ValueError(f"{where} angle_idx must be a sequence of integers, got {idx!r}")
     bad = [int(i) for i in idx if not 0 <= i < D0]
     if bad:
-        raise ValueError(f"Problem {p.name!r}: angle_idx {tuple(idx)} has {bad} out of range "
-                         f"for {D0} states {p.state_names}")
+        raise ValueError(f"{where} angle_idx {tuple(idx)} has {bad} out of range for {D0} "
+                         f"states {p.state_names}")
     if len(set(idx)) != len(idx):
-        raise ValueError(f"Problem {p.name!r}: angle_idx {tuple(idx)} repeats an index")
+        raise ValueError(f"{where} angle_idx {tuple(idx)} repeats an index")
     object.__setattr__(p, "angle_idx", tuple(int(i) for i in idx))
-    D1 = D0 + 2 * len(p.angle_idx)
-    _floats(p, "u_max", U, 0.0, strict=True)
-    for name in ("dt",):
-        v = getattr(p, name)
-        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (
-                math.isfinite(v) and v > 0):
-            raise ValueError(f"Problem {p.name!r}: {name} must be a finite number > 0, "
-                             f"got {v!r}")
-        object.__setattr__(p, name, float(v))
-    _positive_int(p, "horizon")
-    _floats(p, "mu0", D0)
-    _floats(p, "s0_std", D0, 0.0)
-    rows = p.cost_C
-    if isinstance(rows, str) or np.ndim(rows) != 2 or len(rows) == 0:
-        raise ValueError(f"Problem {p.name!r}: cost_C must be a (K, {D1}) matrix (rows over "
-                         f"the augmented state), got {rows!r}")
-    C = np.asarray(rows, dtype=float)
-    if C.shape[1] != D1:
-        raise ValueError(f"Problem {p.name!r}: cost_C has width {C.shape[1]}, expected {D1} "
-                         f"(augmented state: {D0} states + sin/cos of {len(p.angle_idx)} "
-                         "angles)")
-    if not np.all(np.isfinite(C)):
-        raise ValueError(f"Problem {p.name!r}: cost_C must be finite")
-    object.__setattr__(p, "cost_C", tuple(tuple(float(v) for v in r) for r in C))
-    _floats(p, "cost_target", D1)
-    _floats(p, "cost_widths", None, 0.0, strict=True)
-    _positive_int(p, "n_centres")
-    _positive_int(p, "n_inducing")
+    D1 = D0 + 2 * len(p.angle_idx)  # the augmented state: every cost row has this width
+    _floats(p, "u_max", (U,), 0.0, strict=True)
+    object.__setattr__(p, "dt", finite_scalar(p.dt, f"{where} dt"))
+    if p.dt <= 0:
+        raise ValueError(f"{where} dt must be > 0, got {p.dt}")
+    object.__setattr__(p, "horizon", integer(p.horizon, f"{where} horizon"))
+    _floats(p, "mu0", (D0,))
+    _floats(p, "s0_std", (D0,), 0.0)
+    width = np.shape(p.cost_C)[1:]
+    if width and width != (D1,):
+        raise ValueError(f"{where} cost_C has width {width[0]}, expected {D1} (the augmented "
+                         f"state: {D0} states + sin, cos of {len(p.angle_idx)} angles)")
+    _floats(p, "cost_C", ("K", D1))
+    _floats(p, "cost_target", (D1,))
+    _floats(p, "cost_widths", ("n",), 0.0, strict=True)
+    object.__setattr__(p, "n_centres", integer(p.n_centres, f"{where} n_centres"))
+    object.__setattr__(p, "n_inducing", integer(p.n_inducing, f"{where} n_inducing"))
     for name, optional in (("ode", False), ("energy", True), ("draw", True)):
         f = getattr(p, name)
         if not (callable(f) or (optional and f is None)):
-            raise ValueError(f"Problem {p.name!r}: {name} must be a function"
+            raise ValueError(f"{where} {name} must be a function"
                              f"{' or None' if optional else ''}, got {f!r}")
     try:
-        consts = tuple((str(k), float(v)) for k, v in p.constants)
-    except (TypeError, ValueError):
-        raise ValueError(f"Problem {p.name!r}: constants must be (name, number) pairs, "
+        consts = tuple((str(k), finite_scalar(v, f"{where} constant {k!r}"))
+                       for k, v in p.constants)
+    except TypeError:
+        raise ValueError(f"{where} constants must be (name, number) pairs, "
                          f"got {p.constants!r}") from None
-    bad = [k for k, v in consts if not math.isfinite(v)]
-    if bad:
-        raise ValueError(f"Problem {p.name!r}: constants {bad} are not finite")
     object.__setattr__(p, "constants", consts)
-    a = p.default_alpha
-    if a is not None and (isinstance(a, bool) or not isinstance(a, numbers.Real)
-                          or not math.isfinite(a)):
-        raise ValueError(f"Problem {p.name!r}: default_alpha must be a finite number or None, "
-                         f"got {a!r}")
+    if p.default_alpha is not None:
+        finite_scalar(p.default_alpha, f"{where} default_alpha")

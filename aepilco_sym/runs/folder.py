@@ -18,7 +18,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import casadi
 import numpy as np
+import scipy
 
 try:
     import fcntl
@@ -78,9 +80,6 @@ def run_lock(out: Path):
 
 
 def versions() -> dict:
-    import casadi  # imported here: only run folders need their version strings
-    import scipy
-
     return {"aepilco_sym": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
             "scipy": scipy.__version__, "python": platform.python_version()}
 
