@@ -41,7 +41,7 @@ def main():
         X, Y, hyp = cartpole_gp_data(np.random.default_rng(0), N, angle_range=4.0)
         obj = ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=100)
         obj.value_and_grad(obj.initial_params())  # compile and warm up
-        for method in ("bfgs", "ipopt"):
+        for method in ("lbfgsb", "bfgs-wp", "ipopt"):
             t = time.perf_counter()
             r = optimize_policy(obj, obj.initial_params(), method=method, max_iter=a.iters)
             dt = time.perf_counter() - t

@@ -24,8 +24,8 @@ from .args import finite, int_at_least
 RESUMABLE = ("trials", "stop_after_success")
 #: Options that are LearnerConfig fields of the same name (defaults: LearnerConfig's).
 SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "trials", "seed",
-            "stop_after_success", "optimizer", "max_iter", "policy", "n_centres", "backend",
-            "c_objective")
+            "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
+            "n_centres", "backend", "c_objective")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME")
 
@@ -49,9 +49,17 @@ def add_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--stop-after-success", type=int_at_least("--stop-after-success", 0),
                      default=None, metavar="K",
                      help="end the run K trials after the first solved one")
-    run.add_argument("--optimizer", choices=OPTIMIZERS, help="default bfgs (L-BFGS-B)")
+    run.add_argument("--optimizer", choices=OPTIMIZERS,
+                     help="policy search: lbfgsb (scipy L-BFGS-B, the default), bfgs-wp (full "
+                     "BFGS, Wolfe-Powell line search: the original package's) or ipopt")
     run.add_argument("--max-iter", type=int_at_least("--max-iter"),
-                     help="policy optimiser iterations per trial (default 150)")
+                     help="policy search budget per trial in line searches (default 150); "
+                     "the cap with --stall-window")
+    run.add_argument("--stall-window", type=int_at_least("--stall-window"), metavar="W",
+                     help="bfgs-wp: end a search once W line searches lowered J by less than "
+                     "--stall-tol (relative)")
+    run.add_argument("--stall-tol", type=finite("--stall-tol"), metavar="TOL",
+                     help="default 1e-3")
     run.add_argument("--policy", choices=POLICY_KINDS, help="default rbf")
     run.add_argument("--n-centres", type=int_at_least("--n-centres"), default=None)
     run.add_argument("--backend", choices=RUNTIME_BACKENDS,

@@ -22,6 +22,8 @@ METHODS = ("pilco", "aepilco")
 
 #: Settings renamed since run folders were first written: old name -> new name.
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
+#: Values renamed since: setting -> {old value: new value}.
+RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
 
 
 @dataclass(frozen=True)
@@ -62,10 +64,17 @@ class LearnerConfig:
     seed: int = 0
     """Seed (>= 0) of every random number of the run: trial k draws from
     default_rng([seed, k])."""
-    optimizer: str = "bfgs"
-    """'bfgs' (scipy L-BFGS-B) or 'ipopt'."""
+    optimizer: str = "lbfgsb"
+    """Policy search (learning/optimizer.py): 'lbfgsb' (scipy L-BFGS-B), 'bfgs-wp' (full BFGS
+    with a Wolfe-Powell line search, the original package's) or 'ipopt'."""
     max_iter: int = 150
-    """Policy optimiser iterations per trial (the reference: 150 line searches)."""
+    """Policy search budget per trial in line searches (the reference: 150); with
+    ``stall_window`` it is the cap."""
+    stall_window: int | None = None
+    """'bfgs-wp' only: end a search once this many line searches lowered J by less than
+    ``stall_tol`` (relative); None = always use the whole budget."""
+    stall_tol: float = 1e-3
+    """Relative decrease of J over ``stall_window`` line searches that counts as progress."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None
@@ -108,9 +117,20 @@ class LearnerConfig:
             if self.policy != "rbf":
                 raise ValueError(f"n_centres is a setting of the RBF policy, not of "
                                  f"{self.policy!r}")
+        if self.stall_window is not None:
+            integer(self.stall_window, "stall_window")
+            if self.optimizer != "bfgs-wp":
+                raise ValueError(f"stall_window is a setting of optimizer 'bfgs-wp', not of "
+                                 f"{self.optimizer!r}")
+        if not finite_scalar(self.stall_tol, "stall_tol") >= 0:
+            raise ValueError(f"stall_tol must be >= 0, got {self.stall_tol}")
         if self.stop_after_success is not None:
             integer(self.stop_after_success, "stop_after_success", 0)
         SuccessRule(self.success_threshold, self.success_hold)
+
+    def stall(self) -> tuple[int, float] | None:
+        """The search's progress rule for optimize_policy, or None."""
+        return None if self.stall_window is None else (self.stall_window, self.stall_tol)
 
     def success_rule(self) -> SuccessRule:
         return SuccessRule(self.success_threshold, self.success_hold)
@@ -152,5 +172,7 @@ class LearnerConfig:
         their new names, settings added later take their defaults, and keys this version
         does not know (such as the system, stored beside the config now) are ignored."""
         d = {RENAMED.get(k, k): v for k, v in d.items()}
+        d = {k: RENAMED_VALUES.get(k, {}).get(v, v) if isinstance(v, str) else v
+             for k, v in d.items()}
         known = {f.name for f in fields(cls)}
         return cls(**{k: v for k, v in d.items() if k in known})

@@ -96,7 +96,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         theta0 = obj.initial_params() if theta is None else theta
         cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
         res = optimize_policy(obj, theta0, method=config.optimizer, max_iter=config.max_iter,
-                              callback=cb)
+                              stall=config.stall(), callback=cb)
         t_opt = time.perf_counter() - t
         theta = res.theta
         parts = obj.breakdown(theta)

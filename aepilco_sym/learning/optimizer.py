@@ -1,6 +1,10 @@
-"""Policy optimisation on the objective graph: scipy L-BFGS-B or IPOPT (limited-memory).
+"""Policy optimisation on the objective graph, by name:
 
-Both return the best parameters seen (copied at evaluation time, so later iterates cannot
+- ``"lbfgsb"``: scipy's L-BFGS-B (``"bfgs"`` in run folders written before the others);
+- ``"bfgs-wp"``: full BFGS with a Wolfe-Powell line search, the original package's (bfgs.py);
+- ``"ipopt"``: IPOPT with a limited-memory Hessian.
+
+All return the best parameters seen (copied at evaluation time, so later iterates cannot
 overwrite them), the history of J, and the solver's own status; a failure is reported in
 ``status``/``success``, never swallowed.
 """
@@ -16,8 +20,9 @@ from scipy.optimize import minimize
 
 from ..util.tracker import BestTracker
 from ..util.validate import integer
+from .bfgs import bfgs_wolfe
 
-METHODS = ("bfgs", "ipopt")
+METHODS = ("lbfgsb", "bfgs-wp", "ipopt")
 
 
 @dataclass
@@ -36,17 +41,40 @@ class OptimResult:
     n_failed: int = 0  # evaluations with a non-finite J or gradient (told to the solver as large)
 
 
-def optimize_policy(objective, theta0, *, method: str = "bfgs", max_iter: int = 150,
+class Stall:
+    """Progress rule: stop once the best J of the last ``window`` line searches is less than
+    ``rel_tol`` (relative) below the best J before them."""
+
+    def __init__(self, window: int, rel_tol: float):
+        self.window, self.rel_tol = integer(window, "stall window"), float(rel_tol)
+        self.best: list[float] = []  # best J after each line search
+
+    def __call__(self, it: int, f: float) -> bool:
+        self.best.append(min(f, self.best[-1]) if self.best else f)
+        if len(self.best) <= self.window:
+            return False
+        before, now = self.best[-self.window - 1], self.best[-1]
+        return before - now < self.rel_tol * abs(before)
+
+
+def optimize_policy(objective, theta0, *, method: str = "lbfgsb", max_iter: int = 150,
+                    stall: tuple[int, float] | None = None,
                     callback: Callable | None = None, ipopt_options: dict | None = None
                     ) -> OptimResult:
     """Minimise ``objective`` (an objective.Objective or codegen.CompiledObjective) from theta0.
 
-    method 'bfgs': scipy L-BFGS-B, ``max_iter`` iterations (each one line search, like the
-    reference's budget of 150 line searches). method 'ipopt': IPOPT with a limited-memory
-    Hessian on the same graph, ``max_iter`` iterations. ``callback(n_eval, J, best_J)``.
+    ``max_iter`` is the budget in line searches (the reference package's unit: 150).
+    method 'lbfgsb': scipy L-BFGS-B, one iteration per line search, at most 3 max_iter + 20
+    evaluations. 'bfgs-wp': bfgs.bfgs_wolfe, at most 30 evaluations per line search.
+    'ipopt': IPOPT with a limited-memory Hessian on the same graph, ``max_iter`` iterations.
+    ``stall = (window, rel_tol)`` ('bfgs-wp' only) ends the search earlier, once ``window``
+    line searches lowered J by less than ``rel_tol`` relative (``Stall``); ``max_iter`` is
+    then the cap. ``callback(n_eval, J, best_J)``.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if stall is not None and method != "bfgs-wp":
+        raise ValueError(f"the stall rule is a setting of 'bfgs-wp', not of {method!r}")
     integer(max_iter, "max_iter")
     theta0 = np.asarray(theta0, float).copy()
     tr = BestTracker(objective.value_and_grad, callback, warn=True)
@@ -54,10 +82,14 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs", max_iter: int = 
     if tr.best_x is None:
         raise ValueError("the objective or its gradient is not finite at the initial "
                          f"parameters (J = {tr.history[0]})")
-    if method == "bfgs":
+    if method == "lbfgsb":
         res = minimize(tr, theta0, jac=True, method="L-BFGS-B",
                        options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
         status, success, nit = str(res.message), bool(res.success), int(res.nit)
+    elif method == "bfgs-wp":
+        rule = None if stall is None else Stall(*stall)
+        _, _, nit, status = bfgs_wolfe(tr, theta0, int(max_iter), stop=rule)
+        success = status in ("iteration limit", "stalled")
     else:
         status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
     return OptimResult(theta=tr.best_x, J=tr.best_value, history=tr.history, status=status,

@@ -32,7 +32,8 @@ def test_alpha_schedule_and_config_checks():
     for bad in ({"alpha": float("nan")}, {"alpha_decay": -1.0}, {"trials": 0},
                 {"optimizer": "sgd"}, {"method": "ppo"}, {"seed": -1}, {"seed": 1.5},
                 {"policy": "mlp"}, {"backend": "gpu"}, {"method": "pilco", "alpha": 0.2},
-                {"policy": "linear", "n_centres": 5}):
+                {"policy": "linear", "n_centres": 5}, {"stall_window": 10},
+                {"optimizer": "bfgs-wp", "stall_window": 10, "stall_tol": -1.0}):
         with pytest.raises(ValueError):
             LearnerConfig(**bad)
 
@@ -47,8 +48,9 @@ def test_aepilco_without_a_weight_is_a_clear_error():
 
 def test_old_setting_names_are_read():
     cfg = LearnerConfig.from_dict({"problem": "cartpole", "kernel": "graph", "compiled": True,
-                                   "trials": 3, "an_unknown_key": 1})
+                                   "trials": 3, "an_unknown_key": 1, "optimizer": "bfgs"})
     assert (cfg.backend, cfg.c_objective, cfg.trials) == ("graph", True, 3)
+    assert cfg.optimizer == "lbfgsb"  # 'bfgs' meant scipy's L-BFGS-B
 
 
 def test_trials_to_success():

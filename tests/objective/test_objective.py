@@ -74,7 +74,7 @@ def test_breakdown_consistent_and_sign_flag(setup):
     assert np.isclose(b["logdet"][0], np.linalg.slogdet(b["Sigma"][0])[1])
 
 
-@pytest.mark.parametrize("method", ["bfgs", "ipopt"])
+@pytest.mark.parametrize("method", ["lbfgsb", "bfgs-wp", "ipopt"])
 def test_optimisers_reduce_J_and_return_best(setup, method):
     *_, objs = setup
     obj = objs.get(("compiled", "inline"), objs[("graph", "inline")])  # the default path

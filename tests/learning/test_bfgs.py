@@ -1,0 +1,103 @@
+"""BFGS with a Wolfe-Powell line search (learning/bfgs.py): the line search's result satisfies
+the conditions it claims, BFGS solves quadratics in n steps and Rosenbrock within a budget,
+and a cliff of non-finite values makes the line search back off."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aepilco_sym.learning import optimize_policy
+from aepilco_sym.learning.bfgs import WolfeSettings, _cubic_min, bfgs_wolfe, line_search
+from aepilco_sym.util.tracker import BestTracker
+
+
+def quadratic(n=6, seed=0, cond=1e3):
+    rng = np.random.default_rng(seed)
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    A = Q @ np.diag(np.geomspace(1, cond, n)) @ Q.T
+    b = rng.standard_normal(n)
+    x_star = np.linalg.solve(A, b)
+    return (lambda x: (0.5 * x @ A @ x - b @ x, A @ x - b)), x_star
+
+
+def rosenbrock(x):
+    f = 100 * (x[1] - x[0] ** 2) ** 2 + (1 - x[0]) ** 2
+    g = np.array([-400 * x[0] * (x[1] - x[0] ** 2) - 2 * (1 - x[0]), 200 * (x[1] - x[0] ** 2)])
+    return f, g
+
+
+def test_cubic_minimiser_is_exact_for_a_cubic():
+    f = lambda z: (z - 0.3) ** 2 * (z + 2) + 1  # noqa: E731  local minimum at z = 0.3
+    df = lambda z: 2 * (z - 0.3) * (z + 2) + (z - 0.3) ** 2  # noqa: E731
+    assert _cubic_min(0.0, f(0.0), df(0.0), 1.0, f(1.0), df(1.0)) == pytest.approx(0.3)
+    assert np.isnan(_cubic_min(1.0, 0.0, 0.0, 1.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("z0", [1e-6, 0.1, 1.0, 50.0])
+def test_line_search_meets_the_wolfe_powell_conditions(z0):
+    fg, _ = quadratic()
+    x = np.zeros(6)
+    f0, g0 = fg(x)
+    s = -g0
+    cfg = WolfeSettings(rho=1e-4, sig=0.1)
+    ok, x1, f1, g1, n = line_search(fg, x, f0, g0, s, z0, cfg)
+    assert ok and n <= cfg.max_evals
+    z = (x1 - x) @ s / (s @ s)
+    assert f1 <= f0 + cfg.rho * z * (g0 @ s)
+    assert abs(g1 @ s) <= cfg.sig * abs(g0 @ s)
+    # a step of 1e-6 extrapolates by at most ext per evaluation: it needs several
+    if z0 == 1e-6:
+        assert n >= np.log(z / z0) / np.log(cfg.ext)
+
+
+def test_bfgs_solves_a_quadratic_in_about_n_line_searches():
+    fg, x_star = quadratic(n=6, cond=1e4)
+    x, f, it, status = bfgs_wolfe(fg, np.zeros(6), 40, WolfeSettings(sig=0.1))
+    assert np.allclose(x, x_star, rtol=1e-6, atol=1e-8)
+    assert it <= 15
+
+
+def test_bfgs_minimises_rosenbrock():
+    tr = BestTracker(rosenbrock)
+    bfgs_wolfe(tr, np.array([-1.2, 1.0]), 100)
+    assert np.allclose(tr.best_x, [1.0, 1.0], atol=1e-5)
+    assert tr.best_value == min(tr.history)
+
+
+class Cliff:
+    """sum_i sqrt(1 + (x_i - 3)^2), NaN beyond x_i > 10."""
+
+    n_params = 2
+
+    def value_and_grad(self, x):
+        d = np.asarray(x) - 3.0
+        if np.any(x > 10.0):
+            return np.nan, np.full(2, np.nan)
+        r = np.sqrt(1.0 + d * d)
+        return float(r.sum()), d / r
+
+
+def test_bfgs_backs_off_a_cliff_and_returns_the_best():
+    res = optimize_policy(Cliff(), np.full(2, -20.0), method="bfgs-wp", max_iter=100)
+    assert res.n_failed >= 1 and np.inf in res.history
+    assert np.allclose(res.theta, 3.0, atol=1e-4)
+    assert res.J == min(res.history)
+
+
+def test_the_stall_rule_ends_a_converged_search_early():
+    from aepilco_sym.learning.optimizer import Stall
+
+    rule = Stall(3, 1e-3)
+    assert [rule(k, f) for k, f in enumerate([10.0, 9.0, 8.0, 7.999, 7.9985, 7.998])] == \
+        [False, False, False, False, False, True]
+    class Q:  # 1 + sum x^4: linear convergence, so J creeps towards 1 (a slow tail)
+        def value_and_grad(self, x):
+            return 1 + float(np.sum(x**4)), 4 * x**3
+
+    full = optimize_policy(Q(), np.ones(6), method="bfgs-wp", max_iter=200)
+    early = optimize_policy(Q(), np.ones(6), method="bfgs-wp", max_iter=200, stall=(5, 1e-6))
+    assert early.status == "stalled" and early.n_iter < full.n_iter
+    assert early.J == pytest.approx(full.J, rel=1e-6)
+    with pytest.raises(ValueError, match="stall rule is a setting of 'bfgs-wp'"):
+        optimize_policy(Q(), np.ones(6), method="lbfgsb", stall=(5, 1e-6))
