@@ -81,7 +81,9 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
         log(f"[{i}/{len(todo)}] {res['out']}: {what} "
             f"| elapsed {el / 60:.1f} min, remaining about {eta / 60:.1f} min")
 
-    args = [(t.system, t.config().to_dict(), str(t.out)) for t in todo]
+    # the final policy of each run is evaluated from 100 start states (10 in --quick)
+    args = [(t.system, t.config().to_dict(), str(t.out), False, 10 if t.quick else 100)
+            for t in todo]
     if client is not None:
         from distributed import as_completed as dask_completed
 

@@ -76,6 +76,10 @@ def test_quick_grid_on_dask_then_local_skip_and_report(tmp_path):
     assert "](results/quick/fig3_cartpole.png)" in text  # relative link from the markdown
     assert set(METHODS) >= {r["method"] for r in rows} - {"aepilco-fixed@0.05"}
     assert "| cartpole | aepilco-fixed@0.05 | 2 |" in text
+    # every finished run evaluated its final policy (10 start states in --quick)
+    assert all(json.loads((t.out / "eval.json").read_text())["n_starts"] == 10 for t in tasks)
+    assert re.search(r"\| cartpole \| pilco \| 2 \| 0% \| [^|]+ \| \d+% \[\d+%, \d+%\] "
+                     r"\(2 runs\) \|", text)
     # how the searches ended, with the non-finite probes recorded (none in these runs)
     assert re.search(r"\| cartpole \| pilco \|( \d+% \|){4} \d+ \| 0% \|", text)
 

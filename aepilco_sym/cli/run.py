@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from ..objective.numeric import RUNTIME_BACKENDS
 from ..policy.make import POLICY_KINDS
 from ..problems import PROBLEMS, load_problem
 from ..runs import folder
+from ..runs.evaluate import EVAL
 from ..runs.runner import run_to_folder
 from .args import finite, int_at_least
 
@@ -74,6 +76,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--resume", type=Path, default=None, metavar="DIR",
                      help="continue the run in DIR with its own settings (--trials and "
                      "--stop-after-success may change when it ends)")
+    run.add_argument("--eval-starts", type=int_at_least("--eval-starts", 0), default=100,
+                     metavar="N", help="when the run is finished, run its final policy from "
+                     "N start states and report the share it solves (default 100; 0: skip)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     return run
 
@@ -173,7 +178,7 @@ def cmd_run(a, ap) -> int:
 
     try:
         records = run_to_folder(problem, config, out, plots=not a.no_plots, progress=progress,
-                                on_record=on_record)
+                                on_record=on_record, eval_starts=a.eval_starts)
     except folder.RunFolderError as exc:  # busy, or the folder cannot be created
         ap.error(str(exc))
     except KeyboardInterrupt:
@@ -184,7 +189,20 @@ def cmd_run(a, ap) -> int:
               "rerun the same command to continue", file=sys.stderr)
         return 130
     print(final_summary(records, problem.dt))
+    ev = folder_eval(out, records)
+    if ev is not None:
+        print(f"the final policy succeeds from {ev['n_success']} of {ev['n_starts']} start "
+              f"states ({100 * ev['success_rate']:.0f}%; aepilco eval {out} repeats it)")
     return 0
+
+
+def folder_eval(out: Path, records) -> dict | None:
+    """The run folder's evaluation (eval.json) if it is of the last trial."""
+    try:
+        ev = json.loads((out / EVAL).read_text())
+    except (OSError, ValueError):
+        return None
+    return ev if ev.get("trial") == records[-1].trial else None
 
 
 def cmd_list() -> int:

@@ -47,7 +47,7 @@ class RunBusyError(RunFolderError):
     """Another process is running this run folder."""
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
+def atomic_write(path: Path, data: bytes) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
         f.write(data)
@@ -191,7 +191,7 @@ def open_run(out: Path, problem: Problem, config: LearnerConfig, *, load: bool =
     payload = {"problem": problem.name, "problem_source": problem_source(problem),
                "problem_settings": problem.settings(), "config": config.to_dict(),
                "versions": versions(), "git_commit": git_commit()}
-    _atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())
+    atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())
     return load_trials(out) if load else []
 
 
@@ -211,7 +211,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
     os.replace(tmp, out / f"trial_{rec.trial:03d}.npz")
     lines = [ln for ln in _read_lines(out) if json.loads(ln)["trial"] < rec.trial]
     lines.append(json.dumps(rec.summary() | {"n_rollouts": len(rec.rollouts)}))
-    _atomic_write(out / TRIALS, ("\n".join(lines) + "\n").encode())
+    atomic_write(out / TRIALS, ("\n".join(lines) + "\n").encode())
 
 
 def _read_lines(out: Path) -> list[str]:

@@ -75,6 +75,22 @@ def plot_learning_curve(records: Sequence[TrialRecord], problem: Problem, path: 
     plt.close(fig)
 
 
+def plot_evaluation(ev, problem: Problem, path: Path) -> None:
+    """Real cost per step of every evaluation rollout (runs/evaluate.py): solved ones green,
+    the others red; the success rate in the title."""
+    t = np.arange(1, ev.real_cost.shape[1] + 1) * problem.dt
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for c, ok in zip(ev.real_cost, ev.success, strict=True):
+        ax.plot(t, c, color="tab:green" if ok else "tab:red", alpha=0.35, lw=1)
+    ax.set(xlabel="time (s)", ylabel="real cost", ylim=(-0.05, 1.05),
+           title=f"{problem.name}, policy of trial {ev.trial}: solved from "
+                 f"{int(np.sum(ev.success))} of {ev.n_starts} start states "
+                 f"({100 * ev.success_rate:.0f}%)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def animate_rollout(rec: TrialRecord, problem: Problem, path: Path) -> None:
     """GIF of the trial's (last) rollout on the true plant, real cost in the title; needs
     ``problem.draw`` (points (k, 2) of the mechanism at a state)."""

@@ -4,6 +4,7 @@ Used by the ``aepilco`` command and by paper_repro's runner (locally or on Dask 
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 
@@ -13,16 +14,19 @@ from ..learning.records import TrialRecord, trials_to_success
 from ..problems import load_problem
 from ..problems.base import Problem
 from . import folder
+from .evaluate import EVAL, evaluate_run
 from .plots import animate_rollout, plot_cost, plot_learning_curve, plot_states
 
 
 def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: bool = True,
                   progress: Callable | None = None,
-                  on_record: Callable[[TrialRecord], None] | None = None) -> list[TrialRecord]:
+                  on_record: Callable[[TrialRecord], None] | None = None,
+                  eval_starts: int = 0) -> list[TrialRecord]:
     """Continue (or start) the run of ``config`` on ``problem`` in ``out``; every finished
-    trial is saved before the next one starts. Returns all records. Raises
-    folder.RunFolderError when ``out`` holds another run, cannot be created, or another
-    process is running it (RunBusyError)."""
+    trial is saved before the next one starts. Once the run is finished, its final policy is
+    evaluated from ``eval_starts`` start states (eval.json, eval.png; 0: not). Returns all
+    records. Raises folder.RunFolderError when ``out`` holds another run, cannot be created,
+    or another process is running it (RunBusyError)."""
     out = Path(out)
     folder.check_run(out, problem, config)  # refuse before creating anything
     config.alpha_0(problem.default_alpha)  # an AEPILCO run without a weight: before, too
@@ -35,7 +39,10 @@ def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: 
     try:
         with folder.run_lock(out):  # config and trials are written and read under the lock
             folder.open_run(out, problem, config, load=False)
-            return _continue(problem, config, out, plots, progress, on_record)
+            records = _continue(problem, config, out, plots, progress, on_record)
+            if eval_starts and config.finished(records) and _eval_trial(out) != records[-1].trial:
+                evaluate_run(out, n_starts=eval_starts, problem=problem, plot=plots)
+            return records
     except BaseException:
         if created:
             folder.remove_if_unused(out)  # nothing finished: leave no folder behind
@@ -60,6 +67,13 @@ def _continue(problem, config, out, plots, progress, on_record) -> list[TrialRec
     return records
 
 
+def _eval_trial(out: Path) -> int | None:
+    try:
+        return json.loads((out / EVAL).read_text())["trial"]
+    except (OSError, ValueError, KeyError):
+        return None
+
+
 def _gif_trial(out: Path) -> int:
     try:
         return int((out / ".gif_trial").read_text())
@@ -67,7 +81,8 @@ def _gif_trial(out: Path) -> int:
         return -1
 
 
-def run_task(problem_spec: str, config_dict: dict, out: str, plots: bool = False) -> dict:
+def run_task(problem_spec: str, config_dict: dict, out: str, plots: bool = False,
+             eval_starts: int = 100) -> dict:
     """Picklable task for process pools and Dask workers: load the system from its spec, run,
     then a small summary. BLAS is limited to one thread per task (tasks run side by side)."""
     from threadpoolctl import threadpool_limits  # the worker's own setting, at task start
@@ -75,7 +90,7 @@ def run_task(problem_spec: str, config_dict: dict, out: str, plots: bool = False
     threadpool_limits(1)
     try:
         recs = run_to_folder(load_problem(problem_spec), LearnerConfig.from_dict(config_dict),
-                             Path(out), plots=plots)
+                             Path(out), plots=plots, eval_starts=eval_starts)
     except folder.RunBusyError:
         return {"out": str(out), "busy": True}  # another runner has it; rerun picks it up
     first, stayed = trials_to_success(recs)

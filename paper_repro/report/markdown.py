@@ -54,16 +54,19 @@ def markdown(t: dict, rows: list[RunRow], figs: list[str], variant: str, rel: st
                          f"{', '.join(part) or '-'} |")
     lines += ["", "### Table 7 analog: trials to success", "",
               "median [IQR] over seeds, failures counted as budget + 1; 'paper' is the "
-              "paper's single run.", "",
-              "| system | method | runs | success rate | trials to success | paper |",
-              "|---|---|---|---|---|---|"]
+              "paper's single run. 'final policy' is the share of 100 start states from "
+              "which a run's last policy succeeds (aepilco eval; median [IQR] over the runs "
+              "that recorded it).", "",
+              "| system | method | runs | success rate | trials to success | final policy | "
+              "paper |",
+              "|---|---|---|---|---|---|---|"]
     for system, s in t.items():
         for method, r in s["methods"].items():
             # the paper's sign is ambiguous: its numbers stand beside both readings
             paper = ("" if "@" in method
                      else s["paper_trials"].get(method.replace("-literal", ""), ""))
             lines.append(f"| {system} | {method} | {r['runs']} | {r['success_rate']:.0%} | "
-                         f"{r['trials_to_success']} | {paper} |")
+                         f"{r['trials_to_success']} | {r['final_eval']} | {paper} |")
     lines += ["", "### Table 6 analog: distance of predicted and real cost at the convergent "
               "trial", "", "| system | method | distance median [IQR] | paper |",
               "|---|---|---|---|"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import numpy as np
 
 from aepilco_sym.learning import trials_to_success
 from aepilco_sym.runs import load_trials, read_run
+from aepilco_sym.runs.evaluate import EVAL
 
 from ..configs import METHODS, SYSTEMS, parse_method
 
@@ -42,6 +44,8 @@ class RunRow:
     search_end: tuple[str, ...]  # per trial: how the policy search ended (SEARCH_ENDS)
     search_evals: tuple[int, ...]  # per trial: objective evaluations of the policy search
     search_failed: tuple[int | None, ...]  # per trial: non-finite probes; None: not recorded
+    final_eval: float | None = None  # share of start states the final policy solves
+    # (eval.json of the last trial, aepilco eval); None: not evaluated
 
 
 def collect(root: Path) -> list[RunRow]:
@@ -84,8 +88,18 @@ def collect(root: Path) -> list[RunRow]:
                     search_end=tuple(search_end(r.opt_status) for r in ctrl),
                     search_evals=tuple(r.opt_evals for r in ctrl),
                     search_failed=tuple(r.opt_failed for r in ctrl),
+                    final_eval=_final_eval(run, recs[-1].trial),
                 ))
     return rows
+
+
+def _final_eval(run: Path, last: int) -> float | None:
+    """The success share in the run's eval.json, if it evaluated the last trial."""
+    try:
+        ev = json.loads((run / EVAL).read_text())
+    except (OSError, ValueError):
+        return None
+    return float(ev["success_rate"]) if ev.get("trial") == last else None
 
 
 #: How one policy search ended, from the solver's status text (L-BFGS-B's words; IPOPT's).

@@ -41,6 +41,14 @@ def _med_iqr(x: np.ndarray, budget: int, fmt: str = "g") -> str:
     return f"{f(med)} [{f(q1)}, {f(q3)}]"
 
 
+def _share(xs: list[float]) -> str:
+    """'97% [95%, 99%] (n runs)' of evaluation shares, or '-' when none were evaluated."""
+    if not xs:
+        return "-"
+    q = np.percentile(xs, [50, 25, 75])
+    return f"{q[0]:.0%} [{q[1]:.0%}, {q[2]:.0%}] ({len(xs)} runs)"
+
+
 def tables(rows: list[RunRow]) -> dict:
     """Table 7/6/8 analogs and paired tests, per system and method."""
     from scipy.stats import wilcoxon  # here, not at the top: scipy.stats is slow to import
@@ -66,6 +74,7 @@ def tables(rows: list[RunRow]) -> dict:
                 "distance": _med_iqr(np.array(dist), 10**9, ".3f") if dist else "-",
                 "time_total_s": f"{np.median(tot):.0f}" if tot else "-",
                 "time_per_trial_s": f"{np.median([r.time_per_trial for r in m]):.1f}",
+                "final_eval": _share([r.final_eval for r in m if r.final_eval is not None]),
                 "seeds": sorted(r.seed for r in m),
                 "spread": (float(np.median([np.mean(r.spread) for r in m if r.spread]))
                            if any(r.spread for r in m) else None),

@@ -14,7 +14,7 @@ from aepilco_sym import cli, native
 from aepilco_sym.cli.run import final_summary
 from aepilco_sym.runs import folder
 
-FAST = ["--max-iter", "3", "--n-centres", "5", "--no-plots"]
+FAST = ["--max-iter", "3", "--n-centres", "5", "--no-plots", "--eval-starts", "0"]
 README = Path(__file__).resolve().parents[2] / "README.md"
 
 

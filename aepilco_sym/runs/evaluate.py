@@ -1,0 +1,81 @@
+"""How robust is a learned policy? Run it from many start states on the true plant.
+
+``evaluate_policy`` draws ``n_starts`` start states from the system's start distribution
+N(mu0, S0), runs the deterministic policy on the true plant (observation noise as in
+learning) and applies the run's success rule to each rollout. ``evaluate_run`` does that for
+the last (or a chosen) trial of a run folder and writes eval.json and eval.png beside it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..learning.config import SuccessRule
+from ..plant import simulate
+from ..policy.make import actions
+from ..problems.base import Problem
+from ..util.validate import integer
+from .folder import atomic_write, read_run
+from .plots import plot_evaluation
+from .policy import load_run_policy
+
+EVAL = "eval.json"
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Rollouts of one policy from ``n_starts`` start states."""
+
+    trial: int  # the trial whose policy was run
+    n_starts: int
+    seed: int
+    success: np.ndarray  # (n_starts,) bool, the success rule per rollout
+    real_cost: np.ndarray  # (n_starts, H) true-state cost at t = 1..H
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.success))
+
+    def summary(self) -> dict:
+        return {"trial": self.trial, "n_starts": self.n_starts, "seed": self.seed,
+                "success_rate": self.success_rate, "n_success": int(np.sum(self.success)),
+                "mean_cost": float(np.mean(self.real_cost))}
+
+
+def evaluate_policy(problem: Problem, policy, theta, rule: SuccessRule, *, n_starts: int = 100,
+                    seed: int = 0, trial: int = -1) -> Evaluation:
+    """Run ``policy`` (parameters theta) from n_starts states x0 ~ N(mu0, S0); the random
+    numbers come from default_rng([seed, 1_000_003]), apart from the learner's."""
+    n_starts = integer(n_starts, "n_starts")
+    rng = np.random.default_rng([integer(seed, "seed", 0), 1_000_003])
+    theta = np.asarray(theta, float)
+
+    def act(x_obs, _t):
+        return actions(problem, policy, theta, x_obs)[0]
+
+    costs, ok = [], []
+    for _ in range(n_starts):
+        r = simulate(problem, rng.multivariate_normal(problem.m0, problem.S0), act,
+                     problem.horizon, rng)
+        costs.append(r.cost[1:])
+        ok.append(rule(r.cost[1:]))
+    return Evaluation(trial, n_starts, seed, np.array(ok), np.array(costs))
+
+
+def evaluate_run(run_dir, *, n_starts: int = 100, trial: int | None = None, seed: int = 0,
+                 problem: Problem | None = None, plot: bool = True) -> Evaluation:
+    """Evaluate the last (or ``trial``'s) policy of a run folder; writes eval.json (and
+    eval.png) there."""
+    run_dir = Path(run_dir)
+    rp = load_run_policy(run_dir, trial, problem)
+    rule = read_run(run_dir).config.success_rule()
+    ev = evaluate_policy(rp.problem, rp.policy, rp.theta, rule, n_starts=n_starts, seed=seed,
+                         trial=rp.trial)
+    atomic_write(run_dir / EVAL, json.dumps(ev.summary(), indent=2).encode())
+    if plot:
+        plot_evaluation(ev, rp.problem, run_dir / "eval.png")
+    return ev
