@@ -2,26 +2,28 @@
 
     python -m paper_repro.run [--systems S ...] [--methods M ...] [--fig3] [--seeds N]
                               [--variant V] [--quick] [--workers K]
-                              [--scheduler tcp://HOST:PORT] [--out DIR]
+                              [--scheduler tcp://HOST:PORT] [--out DIR] [--no-commit]
 
 Seeds are shared across methods, so comparisons are paired. Finished runs are skipped and
 unfinished ones resume (each run folder is resumable). Runs go to local processes by default
 (--workers) or, unchanged, to a Dask distributed cluster (--scheduler). --fig3 adds the
-alpha sweep of the paper's Figure 3 (runs named aepilco-fixed@alpha).
+alpha sweep of the paper's Figure 3 (runs named aepilco-fixed@alpha). Each finished run's
+config.json, trials.jsonl and eval.json are committed to git at once (unless --no-commit or
+the output is outside a work tree): the report regenerates from those files alone, and the
+.npz files (rollouts, GP, policy) stay on the machine (.gitignore).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from types import SimpleNamespace
 
-from aepilco_sym.runs import run_task
+from aepilco_sym.runs import load_trials, run_task
 
 from .configs import METHODS, SYSTEMS, VARIANTS, fig3_methods, make_config, parse_method
 
@@ -41,13 +43,10 @@ class Task:
         return make_config(self.system, self.method, self.seed, variant=self.variant,
                            quick=self.quick)
 
-    def trial_marks(self) -> list[SimpleNamespace]:
-        """(trial, success) of each finished trial, from trials.jsonl alone."""
-        path = self.out / "trials.jsonl"
-        if not path.exists():
-            return []
-        metas = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()]
-        return [SimpleNamespace(trial=m["trial"], success=m["success"]) for m in metas]
+    def trial_marks(self) -> list:
+        """The finished trials, from trials.jsonl alone."""
+        return load_trials(self.out, arrays=False) if (self.out / "trials.jsonl").exists() \
+            else []
 
     def done(self) -> bool:
         return self.config().finished(self.trial_marks())
@@ -64,9 +63,35 @@ def make_tasks(systems, methods, seeds, variant="paper", quick=False, out=DEFAUL
             for s in systems for k in seeds for m in per[s]]
 
 
-def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
+#: What the repository keeps of a run: the report regenerates from these alone.
+KEPT = ("config.json", "trials.jsonl", "eval.json")
+
+
+def commit_run(out: Path, log=print) -> None:
+    """git-commit the run's KEPT files (only those: other staged work is left alone), so a
+    grid's results survive the machine. A run outside a git work tree is left uncommitted."""
+    out = Path(out).resolve()
+    files = [str(out / f) for f in KEPT if (out / f).exists()]
+    top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=out, text=True,
+                         capture_output=True)
+    if top.returncode != 0 or not files:
+        log(f"{out}: not in a git work tree, not committed")
+        return
+    root = Path(top.stdout.strip())
+    rel = out.relative_to(root)
+    for cmd in (["git", "add", "-f", "--", *files],
+                ["git", "commit", "-q", "-m", f"Reproduction run {rel}", "--", *files]):
+        proc = subprocess.run(cmd, cwd=root, text=True, capture_output=True)
+        if proc.returncode != 0 and "nothing to commit" not in proc.stdout + proc.stderr:
+            log(f"{out}: git failed: {proc.stderr.strip() or proc.stdout.strip()}")
+            return
+
+
+def run_grid(tasks, *, workers: int = 2, client=None, log=print, commit: bool = False
+             ) -> list[dict]:
     """Run the unfinished tasks; ``client`` (a dask.distributed Client) sends them to a
-    cluster, else a local process pool with ``workers`` processes. Returns task summaries."""
+    cluster, else a local process pool with ``workers`` processes. ``commit``: git-commit
+    each run's KEPT files as it finishes. Returns task summaries."""
     todo = [t for t in tasks if not t.done()]
     log(f"{len(tasks)} runs, {len(tasks) - len(todo)} already finished, {len(todo)} to run")
     if not todo:
@@ -80,6 +105,8 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print) -> list[dict]:
                 else f"trials to success {res['trials_to_success']}")
         log(f"[{i}/{len(todo)}] {res['out']}: {what} "
             f"| elapsed {el / 60:.1f} min, remaining about {eta / 60:.1f} min")
+        if commit and not res.get("busy"):
+            commit_run(Path(res["out"]), log)
 
     # the final policy of each run is evaluated from 100 start states (10 in --quick)
     args = [(t.system, t.config().to_dict(), str(t.out), False, 10 if t.quick else 100)
@@ -114,6 +141,8 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://...")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--no-commit", action="store_true",
+                    help="do not git-commit each finished run's config.json/trials.jsonl")
     a = ap.parse_args(argv)
     if a.seeds < 1 or a.workers < 1:
         ap.error("--seeds and --workers must be >= 1")
@@ -130,7 +159,7 @@ def main(argv=None) -> int:
 
         client = Client(a.scheduler)
     try:
-        run_grid(tasks, workers=a.workers, client=client)
+        run_grid(tasks, workers=a.workers, client=client, commit=not a.no_commit and not a.quick)
     except KeyboardInterrupt:
         print("interrupted; finished trials are saved, rerun to continue", file=sys.stderr)
         return 130

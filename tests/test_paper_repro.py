@@ -142,3 +142,29 @@ def test_verdict_direction_follows_method_minus_pilco():
     assert "method - PILCO: +12 trials" in words(12.0, 0.004)
     assert "needs fewer trials than PILCO" in words(-3.0, 0.01)
     assert "no significant difference" in words(-3.0, 0.2)
+
+
+def test_finished_runs_are_committed_and_the_report_needs_only_those_files(tmp_path):
+    """A grid's small files go into git as each run finishes; the report reads them alone."""
+    import shutil
+    import subprocess
+
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    for cmd in (["git", "init", "-q"], ["git", "config", "user.email", "t@t"],
+                ["git", "config", "user.name", "t"]):
+        subprocess.run(cmd, cwd=repo, check=True)
+    (repo / ".gitignore").write_text("*.npz\n")
+    tasks = run.make_tasks(["cartpole"], ["pilco"], range(1), quick=True, out=repo / "runs")
+    run.run_grid(tasks, workers=1, log=lambda *_: None, commit=True)
+    files = subprocess.run(["git", "ls-files"], cwd=repo, text=True,
+                           capture_output=True).stdout.split()
+    assert sorted(files) == sorted(f"runs/quick/cartpole/pilco/seed0/{f}" for f in run.KEPT)
+    # a fresh clone has only those: the report still works
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(repo), str(clone)], check=True)
+    assert not list(clone.rglob("*.npz"))
+    assert report.main(["--runs", str(clone / "runs"), "--variant", "quick", "--results",
+                        str(tmp_path / "res"), "--markdown", str(tmp_path / "r.md")]) == 0
+    assert "| cartpole | pilco | 1 |" in (tmp_path / "r.md").read_text()
+    shutil.rmtree(clone)

@@ -41,9 +41,10 @@ class TrialRecord:
     # (None: not recorded, runs saved before this field existed)
 
     def summary(self) -> dict:
-        """JSON-friendly scalars and short vectors (no rollouts)."""
+        """JSON-friendly scalars and the (H,) vectors (no rollouts, GP or policy): one line of
+        trials.jsonl, which is all the report needs."""
         out = {k: v for k, v in asdict(self).items()
-               if k not in ("rollouts", "hyp", "Xu", "theta", "pred_logdet")}
+               if k not in ("rollouts", "hyp", "Xu", "theta")}
         return {k: _jsonable(v) for k, v in out.items()}
 
 

@@ -219,28 +219,47 @@ def _read_lines(out: Path) -> list[str]:
     return [ln for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
 
 
-def load_trials(out: Path) -> list[TrialRecord]:
-    """The finished trials of a run folder, in order, as TrialRecords."""
+def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
+    """The finished trials of a run folder, in order, as TrialRecords.
+
+    ``arrays=False`` reads trials.jsonl alone (no .npz): the records then have no rollouts,
+    GP hyperparameters, inducing inputs or policy, but every figure of the report (costs,
+    ln|Sigma_t|, times, search outcomes) is there. A repository keeps only config.json and
+    trials.jsonl of a run, and the report works from those.
+    """
     recs = []
     for ln in _read_lines(out):
         meta = json.loads(ln)
         k = meta["trial"]
-        with np.load(Path(out) / f"trial_{k:03d}.npz") as z:
-            arr = {name: z[name] for name in z.files}
-        rolls = [Rollout(*(arr[f"rollout{i}_{f}"] for f in ("x_true", "x_obs", "u", "cost")))
-                 for i in range(meta["n_rollouts"])]
         fields = {f: meta[f] for f in ("trial", "n_train", "alpha", "t_gp", "t_opt",
                                        "t_rollout", "opt_status", "opt_iters", "opt_evals",
                                        "J0", "J", "success")}
         fields["J0"], fields["J"] = (float("nan") if v is None else v
                                      for v in (fields["J0"], fields["J"]))
         fields["opt_failed"] = meta.get("opt_failed")  # absent in older run folders
+        if arrays:
+            with np.load(Path(out) / f"trial_{k:03d}.npz") as z:
+                arr = {name: z[name] for name in z.files}
+            rolls = [Rollout(*(arr[f"rollout{i}_{f}"] for f in ("x_true", "x_obs", "u",
+                                                                  "cost")))
+                     for i in range(meta["n_rollouts"])]
+        else:
+            arr = {name: _json_array(meta.get(name)) for name in
+                   ("pred_cost", "pred_cost_std", "real_cost", "final_state", "pred_logdet")}
+            rolls = []
         recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
                                 pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
                                 final_state=arr["final_state"], rollouts=rolls,
                                 hyp=arr.get("hyp"), Xu=arr.get("Xu"), theta=arr.get("theta"),
                                 pred_logdet=arr.get("pred_logdet")))
     return recs
+
+
+def _json_array(values) -> np.ndarray | None:
+    """A list from trials.jsonl (None for NaN) as a float array; None stays None."""
+    if values is None:
+        return None
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
 
 
 def remove_if_unused(out: Path) -> None:

@@ -54,7 +54,8 @@ def collect(root: Path) -> list[RunRow]:
     for system in SYSTEMS:
         for method in _methods_in(root / system):
             for run in sorted((root / system / method).glob("seed*")):
-                recs = load_trials(run) if (run / "trials.jsonl").exists() else []
+                # trials.jsonl alone: the repository keeps no .npz files
+                recs = load_trials(run, arrays=False) if (run / "trials.jsonl").exists() else []
                 if not recs:
                     continue
                 cfg = read_run(run).config
