@@ -24,6 +24,17 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """a . b by numpy's pairwise summation, not BLAS: BLAS picks kernels by its thread
+    setting, and a search this sensitive to round-off must not depend on it."""
+    return float(np.sum(a * b))
+
+
+def _matvec(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A b without BLAS (see _dot)."""
+    return np.sum(A * b, axis=1)
+
+
 @dataclass(frozen=True)
 class WolfeSettings:
     """Line-search constants (defaults: the original package's values as described)."""
@@ -67,7 +78,7 @@ class _Search:
         self.n += 1
         if self.best is None or fz < self.best[2]:
             self.best = (z, xz, fz, gz)
-        return (z, fz, float(gz @ self.s)), xz, gz
+        return (z, fz, _dot(gz, self.s)), xz, gz
 
     def decreases(self, pt) -> bool:
         return pt[1] <= self.f0 + self.cfg.rho * pt[0] * self.d0
@@ -87,7 +98,7 @@ def line_search(fg, x, f0, g0, s, z, cfg: WolfeSettings):
     (ok, x_new, f_new, g_new, n_evals): ok says whether the Wolfe-Powell conditions hold at
     x_new; otherwise x_new is the best point evaluated (or x if none was lower).
     """
-    d0 = float(g0 @ s)
+    d0 = _dot(g0, s)
     ls = _Search(fg, x, f0, d0, s, cfg)
     prev = (0.0, f0, d0)
     while ls.left():
@@ -147,35 +158,35 @@ def bfgs_wolfe(fg, x0, max_iter: int, cfg: WolfeSettings | None = None, stop=Non
     H = np.eye(n)
     scaled = False
     failed_before = False
-    z = 1.0 / (1.0 + float(g @ g))  # first step: steepest descent, a cautious length
+    z = 1.0 / (1.0 + _dot(g, g))  # first step: steepest descent, a cautious length
     d_prev = None
     status = "iteration limit"
     it = 0
     while it < max_iter:
-        if not np.all(np.isfinite(g)) or float(g @ g) == 0.0:
+        if not np.all(np.isfinite(g)) or _dot(g, g) == 0.0:
             status = "zero or non-finite gradient"
             break
         if cfg.restart_every and it and it % cfg.restart_every == 0:
             H, scaled = np.eye(n), False
-        s = -H @ g
-        if float(g @ s) >= 0:  # not a descent direction (round-off in H): restart
+        s = -_matvec(H, g)
+        if _dot(g, s) >= 0:  # not a descent direction (round-off in H): restart
             H, scaled = np.eye(n), False
             s = -g
-        d = float(g @ s)
+        d = _dot(g, s)
         if d_prev is not None and cfg.step_rule == "ratio":
             z = z * min(cfg.ratio, d_prev / d)
         it += 1
         ok, x1, f1, g1, _ = line_search(fg, x, f, g, s, z, cfg)
         if ok:
             step, y = x1 - x, g1 - g
-            ys = float(y @ step)
+            ys = _dot(y, step)
             if ys > 0:
                 if cfg.scale_h0 and not scaled:  # size H0 by the first curvature pair
-                    H *= ys / float(y @ y)
+                    H *= ys / _dot(y, y)
                     scaled = True
                 r = 1.0 / ys
-                Hy = H @ y
-                H += (r * r * float(y @ Hy) + r) * np.outer(step, step) \
+                Hy = _matvec(H, y)
+                H += (r * r * _dot(y, Hy) + r) * np.outer(step, step) \
                     - r * (np.outer(Hy, step) + np.outer(step, Hy))
             z_used = float(np.linalg.norm(step) / np.linalg.norm(s))
             x, f, g = x1, f1, g1
@@ -192,5 +203,5 @@ def bfgs_wolfe(fg, x0, max_iter: int, cfg: WolfeSettings | None = None, stop=Non
             break
         failed_before = True
         H, scaled = np.eye(n), False
-        z, d_prev = 1.0 / (1.0 + float(g @ g)), None
+        z, d_prev = 1.0 / (1.0 + _dot(g, g)), None
     return x, f, it, status
