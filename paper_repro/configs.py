@@ -127,8 +127,11 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     trials, centres = s.trials, s.n_centres
     if quick:  # ours: small enough for the test suite and a few-minute smoke run
         trials, centres, iters = 2, 10, 3
-    return LearnerConfig(method=learner_method, alpha=alpha, alpha_decay=decay,
-                         literal_sign=literal, trials=trials, seed=seed, max_iter=iters,
+    # the reference package's own search (BFGS, Wolfe-Powell line search), by name: the
+    # reproduction does not follow a later change of the learner's default
+    return LearnerConfig(optimizer="bfgs-wp", method=learner_method, alpha=alpha,
+                         alpha_decay=decay, literal_sign=literal, trials=trials, seed=seed,
+                         max_iter=iters,
                          n_centres=centres, fitc_max_iter=10 if quick else 100,
                          gp_max_iter=30 if quick else 300,
                          stop_after_success=None if quick else s.stop_after_success)

@@ -20,6 +20,8 @@ def test_configs_follow_the_paper():
     assert (d.alpha, d.alpha_decay, d.literal_sign, d.trials) == (0.1, 1000.0, True, 40)
     assert make_config("cartpole", "pilco", 0, variant="reference").max_iter == 150
     assert make_config("cartpole", "pilco", 0).method == "pilco"
+    # the reference package's search with the paper's and the reference's budgets, by name
+    assert make_config("cartpole", "pilco", 0).optimizer == "bfgs-wp"
     with pytest.raises(ValueError, match="unknown method"):
         make_config("cartpole", "ppo", 0)
     assert set(SYSTEMS) == {"cartpole", "pendubot", "double_pendulum", "cart_double_pendulum"}

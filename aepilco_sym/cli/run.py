@@ -52,8 +52,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      default=None, metavar="K",
                      help="end the run K trials after the first solved one")
     run.add_argument("--optimizer", choices=OPTIMIZERS,
-                     help="policy search: lbfgsb (scipy L-BFGS-B, the default), bfgs-wp (full "
-                     "BFGS, Wolfe-Powell line search: the original package's) or ipopt")
+                     help="policy search: bfgs-wp (full BFGS, Wolfe-Powell line search: the "
+                     "original package's; the default), lbfgsb (scipy L-BFGS-B) or ipopt")
     run.add_argument("--max-iter", type=int_at_least("--max-iter"),
                      help="policy search budget per trial in line searches (default 150); "
                      "the cap with --stall-window")

@@ -64,9 +64,9 @@ class LearnerConfig:
     seed: int = 0
     """Seed (>= 0) of every random number of the run: trial k draws from
     default_rng([seed, k])."""
-    optimizer: str = "lbfgsb"
-    """Policy search (learning/optimizer.py): 'lbfgsb' (scipy L-BFGS-B), 'bfgs-wp' (full BFGS
-    with a Wolfe-Powell line search, the original package's) or 'ipopt'."""
+    optimizer: str = "bfgs-wp"
+    """Policy search (learning/optimizer.py): 'bfgs-wp' (full BFGS with a Wolfe-Powell line
+    search, the original package's; the default), 'lbfgsb' (scipy L-BFGS-B) or 'ipopt'."""
     max_iter: int = 150
     """Policy search budget per trial in line searches (the reference: 150); with
     ``stall_window`` it is the cap."""

@@ -57,7 +57,7 @@ class Stall:
         return before - now < self.rel_tol * abs(before)
 
 
-def optimize_policy(objective, theta0, *, method: str = "lbfgsb", max_iter: int = 150,
+def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int = 150,
                     stall: tuple[int, float] | None = None,
                     callback: Callable | None = None, ipopt_options: dict | None = None
                     ) -> OptimResult:

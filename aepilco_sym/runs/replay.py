@@ -18,6 +18,7 @@ from ..gp.model import fitc_from_hyp, gp_from_hyp
 from ..gp.settings import GPTrainSettings
 from ..learning.config import LearnerConfig
 from ..learning.loop import data_from_rollouts
+from ..learning.optimizer import OptimResult, optimize_policy
 from ..learning.records import TrialRecord
 from ..objective.numeric import Objective, make_objective
 from ..policy.make import make_policy
@@ -33,6 +34,13 @@ class TrialReplay:
     record: TrialRecord  # what the run saved for trial k
     objective: Objective  # J(theta) as trial k's policy search saw it
     start: np.ndarray  # the theta that search started from (n_params,)
+
+    def search(self, **changes) -> OptimResult:
+        """Repeat trial k's policy search (the run's optimizer, budget and stall rule);
+        keyword arguments of optimize_policy override them, e.g. method="lbfgsb"."""
+        cfg = self.config
+        kw = {"method": cfg.optimizer, "max_iter": cfg.max_iter, "stall": cfg.stall()}
+        return optimize_policy(self.objective, self.start, **(kw | changes))
 
 
 def replay_trial(out: Path, trial: int, problem: Problem | None = None) -> TrialReplay:

@@ -32,7 +32,7 @@ def test_alpha_schedule_and_config_checks():
     for bad in ({"alpha": float("nan")}, {"alpha_decay": -1.0}, {"trials": 0},
                 {"optimizer": "sgd"}, {"method": "ppo"}, {"seed": -1}, {"seed": 1.5},
                 {"policy": "mlp"}, {"backend": "gpu"}, {"method": "pilco", "alpha": 0.2},
-                {"policy": "linear", "n_centres": 5}, {"stall_window": 10},
+                {"policy": "linear", "n_centres": 5}, {"optimizer": "lbfgsb", "stall_window": 10},
                 {"optimizer": "bfgs-wp", "stall_window": 10, "stall_tol": -1.0}):
         with pytest.raises(ValueError):
             LearnerConfig(**bad)

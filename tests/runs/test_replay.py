@@ -16,7 +16,7 @@ from aepilco_sym.runs import RunFolderError, load_trials, replay_trial, run_to_f
 def saved_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("replay") / "run"
     cfg = LearnerConfig(method="aepilco", alpha=0.01, trials=2, max_iter=4, n_centres=5,
-                        seed=3)
+                        seed=3, optimizer="lbfgsb")
     return out, run_to_folder(CARTPOLE, cfg, out, plots=False)
 
 
@@ -28,7 +28,8 @@ def test_replayed_objective_and_search_match_the_run(saved_run):
         assert rp.objective.alpha == recs[k].alpha == 0.01
         # J at the policy the run kept is the J it recorded
         assert rp.objective.value(recs[k].theta) == pytest.approx(recs[k].J, rel=1e-12)
-        res = optimize_policy(rp.objective, rp.start, max_iter=rp.config.max_iter)
+        res = optimize_policy(rp.objective, rp.start, method=rp.config.optimizer,
+                              max_iter=rp.config.max_iter)
         assert res.n_eval == recs[k].opt_evals
         assert res.J == pytest.approx(recs[k].J, rel=1e-12)
         np.testing.assert_allclose(res.theta, recs[k].theta, rtol=1e-10, atol=1e-12)
@@ -74,3 +75,13 @@ def test_failed_probes_are_recorded_and_old_folders_read_as_unknown(saved_run, t
                 for ln in lines]
     (old / "trials.jsonl").write_text("\n".join(stripped) + "\n")
     assert [r.opt_failed for r in load_trials(old)] == [None, None, None]
+
+
+def test_a_bfgs_wp_search_with_a_stall_rule_replays_exactly(tmp_path):
+    cfg = LearnerConfig(trials=1, max_iter=30, n_centres=5, seed=4, optimizer="bfgs-wp",
+                        stall_window=3, stall_tol=1e-2)
+    rec = run_to_folder(CARTPOLE, cfg, tmp_path / "run", plots=False)[1]
+    res = replay_trial(tmp_path / "run", 1).search()
+    assert (res.n_eval, res.J, res.status) == (rec.opt_evals, rec.J, rec.opt_status)
+    other = replay_trial(tmp_path / "run", 1).search(method="lbfgsb", stall=None)
+    assert other.n_eval != rec.opt_evals  # another search: the check can fail
