@@ -10,10 +10,12 @@ line search that brackets and interpolates under the Wolfe-Powell conditions
 with d0 = g(x) . s < 0. While the slope is still steeply negative the step is extrapolated by
 a cubic fit, at most ``ext`` times the current step per evaluation; once a bracket exists, a
 quadratic or cubic fit interpolates, kept a fraction ``intp`` away from the bracket's ends. A
-line search gets at most ``max_evals`` evaluations. After an accepted step H is updated by the
-BFGS formula (y^T s > 0 holds there by the curvature condition); the first update scales H by
-y^T s / y^T y. A failed line search restarts from the last point with H = I (steepest
-descent); two failures in a row end the search.
+line search gets at most ``max_evals`` evaluations. Its first trial step is the previous
+accepted step times the ratio of the previous to the new initial slope, at most ``ratio``
+(the first line search, along -g, tries 1 / (1 + |g|^2)). After an accepted step H is updated
+by the BFGS formula (y^T s > 0 holds there by the curvature condition). A failed line search
+restarts from the last point with H = I (steepest descent); two failures in a row end the
+search. The other WolfeSettings are the variants measured against these (the issue notes).
 """
 
 from __future__ import annotations
