@@ -85,10 +85,30 @@ def default_hyp(X: np.ndarray, Y: np.ndarray, s: GPTrainSettings) -> np.ndarray:
     return hyp
 
 
-def run_lbfgsb(tracker: BestTracker, x0: np.ndarray, bounds, max_iter: int) -> None:
-    """Minimise from x0 in the box; the tracker keeps the best point evaluated."""
+class Progress:
+    """L-BFGS-B callback: stop once ``window`` iterations lowered the objective by less than
+    ``rtol`` * max(|f|, 1), instead of always running to the iteration limit."""
+
+    def __init__(self, window: int, rtol: float):
+        self.window, self.rtol = window, rtol
+        self.best: list[float] = []
+
+    def __call__(self, intermediate_result):  # scipy passes the OptimizeResult by this name
+        f = float(intermediate_result.fun)
+        self.best.append(min(f, self.best[-1]) if self.best else f)
+        if len(self.best) > self.window:
+            before, now = self.best[-self.window - 1], self.best[-1]
+            if before - now < self.rtol * max(abs(now), 1.0):
+                raise StopIteration
+
+
+def run_lbfgsb(tracker: BestTracker, x0: np.ndarray, bounds, max_iter: int,
+               progress: tuple[int, float] | None = None) -> None:
+    """Minimise from x0 in the box; the tracker keeps the best point evaluated.
+    ``progress = (window, rtol)`` ends the run early by the Progress rule."""
+    extra = {} if progress is None else {"callback": Progress(*progress)}
     res = minimize(tracker, x0, jac=True, method="L-BFGS-B", bounds=bounds,
-                   options={"maxiter": int(max_iter)})
+                   options={"maxiter": int(max_iter)}, **extra)
     # the optimiser's final point is normally among the tracked ones; evaluate it to be sure
     x = np.asarray(res.x, dtype=float)
     if x.shape == x0.shape and np.all(np.isfinite(x)):

@@ -168,7 +168,7 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
     tracker(z0)
     if tracker.best_x is None:
         raise ValueError(f"non-finite FITC objective at the start hyp={hyp.tolist()}")
-    run_lbfgsb(tracker, z0, bounds, s.max_iter)
+    run_lbfgsb(tracker, z0, bounds, s.max_iter, s.progress())
     h, U = unpack(tracker.best_x)
     return h.copy(), U.copy()
 

@@ -105,10 +105,10 @@ def train_full(X, Y, hyp0=None, settings: GPTrainSettings | None = None, rng=Non
             raise ValueError(f"output {a}: non-finite objective {v0} at the start "
                              f"hyp[:, {a}]={x0.tolist()}")
         tracker(x0)
-        run_lbfgsb(tracker, x0, bounds, s.max_iter)
+        run_lbfgsb(tracker, x0, bounds, s.max_iter, s.progress())
         for _ in range(s.restarts):
             xr = clip_to(x0 + s.restart_scale * gen.standard_normal(D + 2), bounds)
-            run_lbfgsb(tracker, xr, bounds, s.max_iter)
+            run_lbfgsb(tracker, xr, bounds, s.max_iter, s.progress())
         out[:, a] = tracker.best_x
     return out
 

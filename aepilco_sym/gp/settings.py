@@ -31,6 +31,13 @@ class GPTrainSettings:
     """Maximum number of L-BFGS-B iterations per optimisation run (per output for the full GP,
     for the joint problem for FITC)."""
 
+    stop_window: int | None = None
+    """Progress rule: end an optimisation run once this many L-BFGS-B iterations lowered the
+    objective by less than ``stop_rtol`` * max(|objective|, 1); None = run to ``max_iter``."""
+
+    stop_rtol: float = 1e-4
+    """Relative decrease over ``stop_window`` iterations that counts as progress."""
+
     restarts: int = 0
     """Number of extra full-GP optimisation runs per output from random perturbations of the
     start (N(0, restart_scale^2) added to every log-hyperparameter); the best run wins. Not used
@@ -48,6 +55,10 @@ class GPTrainSettings:
     on a random subset of at most this many training points, then optimised jointly with the
     inducing inputs on the FITC objective."""
 
+    def progress(self) -> tuple[int, float] | None:
+        """(stop_window, stop_rtol) for curbs.run_lbfgsb, or None."""
+        return None if self.stop_window is None else (self.stop_window, self.stop_rtol)
+
     def __post_init__(self) -> None:
         for name in ("noise_floor", "ls_ratio", "snr_max", "restart_scale", "fitc_jitter"):
             finite_scalar(getattr(self, name), f"GPTrainSettings.{name}")
@@ -62,6 +73,10 @@ class GPTrainSettings:
         for name, lo in (("penalty_power", 2), ("max_iter", 1), ("restarts", 0),
                          ("fitc_init_subset", 1)):
             integer(getattr(self, name), f"GPTrainSettings.{name}", lo)
+        if self.stop_window is not None:
+            integer(self.stop_window, "GPTrainSettings.stop_window")
+        if not finite_scalar(self.stop_rtol, "GPTrainSettings.stop_rtol") >= 0:
+            raise ValueError(f"GPTrainSettings.stop_rtol must be >= 0, got {self.stop_rtol}")
         if self.penalty_power % 2 != 0:
             raise ValueError(f"GPTrainSettings.penalty_power must be even, "
                              f"got {self.penalty_power}")

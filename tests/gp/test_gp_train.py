@@ -455,3 +455,34 @@ def test_bad_inputs_raise():
         predict(X, beta[:5], iK, hyp, np.zeros((5, 2)))
     with pytest.raises(ValueError, match="settings"):
         train_full(X, Y, settings={"max_iter": 3})
+
+
+def test_progress_rule_ends_a_fit_early_near_the_same_optimum():
+    """GPTrainSettings.stop_window: a fit that creeps stops after the window, not max_iter."""
+    rng = np.random.default_rng(21)
+    X = rng.uniform(-3, 3, (120, 3))
+    Y = np.column_stack([np.sin(X[:, 0]) * np.cos(X[:, 1]), X[:, 2] ** 2 / 9])
+    Y = Y + 0.05 * rng.standard_normal(Y.shape)
+    calls = {"n": 0}
+    core = gt._nlml_full_core
+
+    def counting(*args):
+        calls["n"] += 1
+        return core(*args)
+
+    full_s = GPTrainSettings(max_iter=300)
+    stop_s = GPTrainSettings(max_iter=300, stop_window=3, stop_rtol=1e-3)
+    gt._nlml_full_core = counting
+    try:
+        h_full = train_full(X, Y, settings=full_s)
+        n_full, calls["n"] = calls["n"], 0
+        h_stop = train_full(X, Y, settings=stop_s)
+        n_stop = calls["n"]
+    finally:
+        gt._nlml_full_core = core
+    assert n_stop < n_full
+    v_full, v_stop = penalised_value(h_full, X, Y, full_s), penalised_value(h_stop, X, Y, full_s)
+    # from a start 190 nats worse, the early stop lands within 0.1 nat of the full fit
+    assert v_full <= v_stop <= v_full + 0.1
+    with pytest.raises(ValueError, match="stop_window"):
+        GPTrainSettings(stop_window=0)
