@@ -1,6 +1,6 @@
 """BFGS with a Wolfe-Powell line search (learning/bfgs.py): the line search's result satisfies
 the conditions it claims, BFGS solves quadratics in n steps and Rosenbrock within a budget,
-and a cliff of non-finite values makes the line search back off."""
+and the stall rule ends a creeping search (a cliff of non-finite values: test_objective.py)."""
 
 from __future__ import annotations
 
@@ -63,26 +63,6 @@ def test_bfgs_minimises_rosenbrock():
     bfgs_wolfe(tr, np.array([-1.2, 1.0]), 100)
     assert np.allclose(tr.best_x, [1.0, 1.0], atol=1e-5)
     assert tr.best_value == min(tr.history)
-
-
-class Cliff:
-    """sum_i sqrt(1 + (x_i - 3)^2), NaN beyond x_i > 10."""
-
-    n_params = 2
-
-    def value_and_grad(self, x):
-        d = np.asarray(x) - 3.0
-        if np.any(x > 10.0):
-            return np.nan, np.full(2, np.nan)
-        r = np.sqrt(1.0 + d * d)
-        return float(r.sum()), d / r
-
-
-def test_bfgs_backs_off_a_cliff_and_returns_the_best():
-    res = optimize_policy(Cliff(), np.full(2, -20.0), method="bfgs-wp", max_iter=100)
-    assert res.n_failed >= 1 and np.inf in res.history
-    assert np.allclose(res.theta, 3.0, atol=1e-4)
-    assert res.J == min(res.history)
 
 
 def test_the_stall_rule_ends_a_converged_search_early():

@@ -155,7 +155,7 @@ def test_bad_theta_and_moments_input(setup):
 
 class _CliffObjective:
     """sum_i sqrt(1 + (x_i - 3)^2), NaN beyond x_i > 10: far from its minimum the gradient is
-    nearly constant, so L-BFGS-B's secant steps are long and probe the NaN region."""
+    nearly constant, so secant steps and extrapolations are long and probe the NaN region."""
 
     n_params = 2
 
@@ -167,8 +167,9 @@ class _CliffObjective:
         return float(r.sum()), d / r
 
 
-def test_a_non_finite_probe_makes_the_line_search_back_off_not_stop():
-    res = optimize_policy(_CliffObjective(), np.full(2, -20.0), max_iter=100)
+@pytest.mark.parametrize("method", ["lbfgsb", "bfgs-wp"])
+def test_a_non_finite_probe_makes_the_line_search_back_off_not_stop(method):
+    res = optimize_policy(_CliffObjective(), np.full(2, -20.0), method=method, max_iter=100)
     assert res.n_failed >= 1  # the cliff was probed ...
     assert np.inf in res.history
     assert np.allclose(res.theta, 3.0, atol=1e-3)  # ... and the search went on to the minimum
