@@ -23,6 +23,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+from aepilco_sym.native import block_threads
 from aepilco_sym.runs import load_trials, run_task
 
 from .configs import METHODS, SYSTEMS, VARIANTS, fig3_methods, make_config, parse_method
@@ -108,9 +109,11 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print, commit: bool = 
         if commit and not res.get("busy"):
             commit_run(Path(res["out"]), log)
 
-    # the final policy of each run is evaluated from 100 start states (10 in --quick)
-    args = [(t.system, t.config().to_dict(), str(t.out), False, 10 if t.quick else 100)
-            for t in todo]
+    # the final policy of each run is evaluated from 100 start states (10 in --quick); a local
+    # pool shares the CPUs among its workers' GP blocks (a cluster's worker: one thread)
+    threads = 1 if client is not None else max(1, block_threads() // workers)
+    args = [(t.system, t.config().to_dict(), str(t.out), False, 10 if t.quick else 100,
+             threads) for t in todo]
     if client is not None:
         from distributed import as_completed as dask_completed
 

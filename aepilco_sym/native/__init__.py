@@ -2,7 +2,7 @@
 compiles them (build.py). Depends on nothing else in the package."""
 
 from .build import CSource, cache_dir, cached_library, compile_shared, compiler
-from .gp_block import gp_block_compiled
+from .gp_block import block_threads, gp_block_compiled, set_block_threads
 
-__all__ = ["CSource", "cache_dir", "cached_library", "compile_shared", "compiler",
-           "gp_block_compiled"]
+__all__ = ["CSource", "block_threads", "cache_dir", "cached_library", "compile_shared",
+           "compiler", "gp_block_compiled", "set_block_threads"]

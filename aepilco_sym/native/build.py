@@ -4,7 +4,7 @@ Every .so the package builds (the GP-moments block, a generated objective, an ex
 policy) goes through ``compile_shared``: each .c file is compiled with its own flags plus
 -fPIC, then linked with plain ``-shared ... -lm``. Linking without -ffast-math matters: gcc
 would add crtfastmath.o, whose constructor turns on flush-to-zero for the whole process.
-The result is moved into place with os.replace, so concurrent processes never load a partial
+Libraries that use OpenMP pass -fopenmp to both steps. The result is moved into place with os.replace, so concurrent processes never load a partial
 file. ``cached_library`` keys a library by a hash of its sources, flags, compiler and CPU.
 """
 
@@ -22,7 +22,7 @@ from importlib import resources
 from pathlib import Path
 
 #: Bumped whenever the way a library is built changes, so cached .so files are rebuilt.
-BUILD_RECIPE = "3: each .c with its flags and -fPIC, link plain -shared -lm"
+BUILD_RECIPE = "4: each .c with its flags and -fPIC, link -shared [link flags] -lm"
 
 
 @dataclass(frozen=True)
@@ -72,8 +72,10 @@ def cpu_tag() -> str:
         return platform.machine() + platform.processor()
 
 
-def compile_shared(sources: Sequence[CSource], so_path: Path) -> Path:
-    """Compile ``sources`` (headers beside them) and link the shared library ``so_path``.
+def compile_shared(sources: Sequence[CSource], so_path: Path,
+                   link: Sequence[str] = ()) -> Path:
+    """Compile ``sources`` (headers beside them) and link the shared library ``so_path``
+    (``link``: extra linker flags, e.g. -fopenmp).
 
     Raises RuntimeError with the compiler's message if a step fails.
     """
@@ -91,7 +93,7 @@ def compile_shared(sources: Sequence[CSource], so_path: Path) -> Path:
                  f"compiling {src.name}")
             objs.append(str(obj))
         out = Path(tmp) / so_path.name
-        _run([cc, "-shared", *objs, "-o", str(out), "-lm"], f"linking {so_path.name}")
+        _run([cc, "-shared", *objs, "-o", str(out), *link, "-lm"], f"linking {so_path.name}")
         so_path.parent.mkdir(parents=True, exist_ok=True)
         os.replace(out, so_path)
     return so_path
@@ -103,12 +105,12 @@ def _run(cmd: list[str], what: str) -> None:
         raise RuntimeError(f"{what} failed:\n{proc.stderr}")
 
 
-def cached_library(base: str, sources: Sequence[CSource]) -> Path:
+def cached_library(base: str, sources: Sequence[CSource], link: Sequence[str] = ()) -> Path:
     """``cache_dir()/BASE_HASH.so`` for these sources, compiled on first use."""
-    h = hashlib.sha1(f"{BUILD_RECIPE}|{require_compiler()}|{cpu_tag()}".encode())
+    h = hashlib.sha1(f"{BUILD_RECIPE}|{require_compiler()}|{cpu_tag()}|{list(link)}".encode())
     for src in sources:
         h.update(f"|{src.name}|{src.flags!r}|".encode() + src.text.encode())
     so = cache_dir() / f"{base}_{h.hexdigest()[:12]}.so"
     if not so.exists():
-        compile_shared(sources, so)
+        compile_shared(sources, so, link)
     return so

@@ -4,10 +4,18 @@ The C file documents the block: every N-sized part of blocks/gp_moments.py in on
 hand-written exact reverse mode that CasADi's ``external`` finds as ``adj1_<name>``. Here the
 sizes are prepended as #defines, the library is built once per sizes, flags and CPU into the
 cache (build.py), and loaded. The tests compare it with the pure graph at round-off.
+
+In-process blocks are built with OpenMP: the block's output pairs run on ``block_threads()``
+threads (the environment variable AEPILCO_THREADS, else every CPU this process may use;
+``set_block_threads`` changes it for every loaded block). The numbers do not depend on the
+thread count. Without an OpenMP-capable compiler the block is built serial.
 """
 
 from __future__ import annotations
 
+import ctypes
+import os
+import warnings
 from functools import cache
 
 import casadi as ca
@@ -16,8 +24,48 @@ from .build import CSource, cached_library, package_source
 
 #: Compiler flags. -ffast-math lets gcc vectorise exp through glibc's libmvec (see bench/);
 #: -funroll-loops is worth ~6% on the block's reverse pass (256-bit vectors: 25% slower).
+#: Generated C (codegen/) uses these as they are: serial, libc and libm only.
 BLOCK_FLAGS = ("-O3", "-ffast-math", "-march=native", "-mprefer-vector-width=512",
                "-funroll-loops")
+OPENMP_FLAG = "-fopenmp"
+
+_loaded: dict[str, ctypes.CDLL] = {}  # block name -> its library, for set_block_threads
+_threads: int | None = None  # set_block_threads' value; None: from the environment
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def block_threads() -> int:
+    """Threads of the compiled blocks: set_block_threads' value, else $AEPILCO_THREADS, else
+    the number of CPUs this process may run on."""
+    if _threads is not None:
+        return _threads
+    text = os.environ.get("AEPILCO_THREADS", "").strip()
+    if not text:
+        return _cpus()
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ValueError(f"AEPILCO_THREADS must be a positive integer, got {text!r}")
+    return n
+
+
+def set_block_threads(n: int | None) -> None:
+    """Use ``n`` threads in every compiled block, loaded or later (None: back to
+    $AEPILCO_THREADS or the CPU count)."""
+    global _threads
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+        raise ValueError(f"threads must be a positive integer or None, got {n!r}")
+    _threads = n
+    for name, lib in _loaded.items():
+        getattr(lib, f"{name}_set_threads")(block_threads())
 
 
 def block_name(N: int, D: int, E: int, latent: bool) -> str:
@@ -32,11 +80,24 @@ def block_source(N: int, D: int, E: int, latent: bool, name: str) -> str:
     return head + package_source("gp_block.c")
 
 
+def _build(base: str, text: str):
+    try:
+        return cached_library(base, [CSource(f"{base}.c", text, (*BLOCK_FLAGS, OPENMP_FLAG))],
+                              link=(OPENMP_FLAG,))
+    except RuntimeError as err:
+        warnings.warn(f"building the GP block with OpenMP failed; it runs on one thread "
+                      f"({str(err).splitlines()[0]})", RuntimeWarning, stacklevel=3)
+        return cached_library(base, [CSource(f"{base}.c", text, BLOCK_FLAGS)])
+
+
 @cache
 def gp_block_compiled(N: int, D: int, E: int, latent: bool) -> ca.Function:
     """The block (inputs X, m, beta, hyp, iB, ldGa, T, ldG[, iK]; outputs M, C, s[, t]) with
-    its exact adjoint, compiled with BLOCK_FLAGS."""
+    its exact adjoint, compiled with BLOCK_FLAGS and OpenMP."""
     base = block_name(N, D, E, latent)
-    so = cached_library(base, [CSource(f"{base}.c", block_source(N, D, E, latent, base),
-                                       BLOCK_FLAGS)])
+    so = _build(base, block_source(N, D, E, latent, base))
+    lib = ctypes.CDLL(str(so))  # the same loaded library as CasADi's: one thread setting
+    getattr(lib, f"{base}_set_threads").argtypes = [ctypes.c_int]
+    _loaded[base] = lib
+    getattr(lib, f"{base}_set_threads")(block_threads())
     return ca.external(base, str(so))

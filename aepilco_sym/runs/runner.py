@@ -82,12 +82,16 @@ def _gif_trial(out: Path) -> int:
 
 
 def run_task(problem_spec: str, config_dict: dict, out: str, plots: bool = False,
-             eval_starts: int = 100) -> dict:
+             eval_starts: int = 100, threads: int = 1) -> dict:
     """Picklable task for process pools and Dask workers: load the system from its spec, run,
-    then a small summary. BLAS is limited to one thread per task (tasks run side by side)."""
+    then a small summary. BLAS runs on one thread and the compiled GP blocks on ``threads``
+    (tasks run side by side; the blocks' numbers do not depend on their thread count)."""
     from threadpoolctl import threadpool_limits  # the worker's own setting, at task start
 
+    from ..native import set_block_threads
+
     threadpool_limits(1)
+    set_block_threads(threads)
     try:
         recs = run_to_folder(load_problem(problem_spec), LearnerConfig.from_dict(config_dict),
                              Path(out), plots=plots, eval_starts=eval_starts)

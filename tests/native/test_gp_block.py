@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from aepilco_sym.blocks.gp_moments import gp_moments_expr
-from aepilco_sym.native import compiler, gp_block_compiled
+from aepilco_sym.native import compiler, gp_block_compiled, set_block_threads
 
 from conftest import random_cov, random_gp, rel_err
 
@@ -115,6 +115,37 @@ def test_block_nonsymmetric_matrix_inputs():
                 v[i][idx] += sgn * 1e-6
                 fd[idx] += sgn * float(g(*v)[0]) / 2e-6
         assert rel_err(np.array(res[1 + k]), fd) < 1e-7, f.name_in(i)
+
+
+@pytest.mark.parametrize("latent", [True, False])
+def test_block_numbers_do_not_depend_on_threads(latent):
+    """Pairs run on several threads; their shares are summed in pair order, so 1, 2 and 3
+    threads give bit-identical values and gradients."""
+    vals, rng = _problem(5, 37, 4, 3)
+    w = rng.standard_normal(3 + 9 + 12)
+    results = []
+    try:
+        for n in (1, 2, 3):
+            set_block_threads(n)
+            results.append(_eval("compiled", vals, latent, w))
+    finally:
+        set_block_threads(None)
+    for v, g in results[1:]:
+        assert np.array_equal(v, results[0][0])
+        for a, b in zip(g, results[0][1], strict=True):
+            assert np.array_equal(a, b)
+
+
+def test_block_threads_setting_refuses_bad_values(monkeypatch):
+    from aepilco_sym.native import block_threads
+
+    with pytest.raises(ValueError, match="0"):
+        set_block_threads(0)
+    monkeypatch.setenv("AEPILCO_THREADS", "two")
+    with pytest.raises(ValueError, match="AEPILCO_THREADS.*'two'"):
+        block_threads()
+    monkeypatch.setenv("AEPILCO_THREADS", "3")
+    assert block_threads() == 3
 
 
 def test_loading_compiled_blocks_keeps_denormals():

@@ -18,6 +18,11 @@
    symmetrises iK exactly), so the iK adjoint is that of the upper-triangle reading: 2 t_bar Q_ij
    above the diagonal, t_bar Q_ii on it, 0 below. Everything else equals the graph to round-off.
 
+   Threads: the P output pairs are independent N x N sweeps; with OpenMP (-fopenmp) they run
+   on NAME_set_threads(n) threads. Each pair writes its results and its share of the shared
+   adjoints into its own buffer (pair_t), and the shares are summed in pair order afterwards,
+   so the numbers do not depend on the thread count. Without OpenMP the block is serial.
+
    Sizes and the exported name are macros that aepilco_sym prepends (native/gp_block.py):
    N_ points, D_ input dimension, E_ outputs, LAT_ (1: latent GP, iK is an input; 0: the
    policy's mean GP) and NAME. The defaults below only let this file be compiled on its own
@@ -39,6 +44,23 @@
 #define P_ (E_ * (E_ + 1) / 2)
 #define NIN (8 + LAT_)
 #define NOUT (3 + LAT_)
+#ifdef _OPENMP
+#define PAIRS_IN_PARALLEL _Pragma("omp parallel for schedule(dynamic, 1) num_threads(n_threads)")
+#else
+#define PAIRS_IN_PARALLEL
+#endif
+
+static int n_threads = 1;
+/* pairs (a, b), a <= b, in the row-major order k of T, ldG and s; ORDER lists the
+   off-diagonal pairs (a full N x N sweep) before the diagonal ones (half) for balance */
+static int PA[P_], PB[P_], ORDER[P_];
+static void set_pairs(void) {
+  int k = 0, q = 0;
+  for (int a = 0; a < E_; ++a)
+    for (int b = a; b < E_; ++b, ++k) { PA[k] = a; PB[k] = b; }
+  for (k = 0; k < P_; ++k) if (PA[k] != PB[k]) ORDER[q++] = k;
+  for (k = 0; k < P_; ++k) if (PA[k] == PB[k]) ORDER[q++] = k;
+}
 
 static const casadi_int sp_X[3] = {N_, D_, 1}, sp_m[3] = {D_, 1, 1}, sp_beta[3] = {N_, E_, 1},
     sp_hyp[3] = {D_ + 2, E_, 1}, sp_iB[3] = {D_, D_ * E_, 1}, sp_E[3] = {E_, 1, 1},
@@ -156,8 +178,7 @@ static void kern_adj(const double* restrict A, const double* restrict B,
                      const double* restrict W, int symm, double sb, double tb,
                      double* restrict Ab, double* restrict Bb, double* restrict ub,
                      double* restrict vb, double* restrict wab, double* restrict wbb,
-                     double* restrict Wb) {
-  static double e[N_], g[N_];
+                     double* restrict Wb, double* restrict e, double* restrict g) {
   const double f = symm ? 2.0 : 1.0;
   for (casadi_int k = 0; k < N_ * D_; ++k) Ab[k] = 0;
   for (casadi_int k = 0; k < N_; ++k) { ub[k] = 0; wab[k] = 0; }
@@ -209,24 +230,49 @@ static void kern_adj(const double* restrict A, const double* restrict B,
   }
 }
 
-/* ---- forward of the block ---- */
+/* ---- one pair's work space and results (one per pair: no sharing between threads) ---- */
+typedef struct {
+  double A[N_ * D_], B[N_ * D_], u[N_], v[N_];  /* za Ts, zb Ts and the exponent's row terms */
+  double Ab[N_ * D_], Bb[N_ * D_], Bc[N_ * D_], ub[N_], vb[N_], e[N_], g[N_];
+  /* shares of the shared adjoints: lk_bar of a and b, beta_bar of a and b, zeta_bar */
+  double lka[N_], lkb[N_], wa[N_], wb[N_], za[N_ * D_], zb[N_ * D_];
+} pair_t;
+static pair_t PW[P_];
 static prep_t P0;
-static double Ar[N_ * D_], Ab_[N_ * D_], uu[N_], vv[N_];
+static double Am[N_ * D_];
 
+/* exponent terms of pair k: Q_ij = exp(u_i + v_j + A_i . zeta_b,j) */
+static void pair_terms(int k, const prep_t* p, const double* T, const double* ldG, pair_t* w,
+                       double* Ts) {
+  const int a = PA[k], b = PB[k];
+  sym(T + k * D_ * D_, Ts);
+  rowmul(p->zeta[a], Ts, w->A);
+  rowdot_half(w->A, p->zeta[a], p->lk[a], -ldG[k] / 2, w->u);
+  if (a == b) {
+    memcpy(w->B, w->A, sizeof w->A);
+    for (casadi_int i = 0; i < N_; ++i) w->v[i] = w->u[i] + ldG[k] / 2;
+  } else {
+    rowmul(p->zeta[b], Ts, w->B);
+    rowdot_half(w->B, p->zeta[b], p->lk[b], 0, w->v);
+  }
+}
+
+/* ---- forward of the block ---- */
 static void block_fwd(const double** arg, double** res) {
   const double *X = arg[0], *m = arg[1], *beta = arg[2], *hyp = arg[3], *iB = arg[4],
                *ldGa = arg[5], *T = arg[6], *ldG = arg[7], *iK = LAT_ ? arg[8] : 0;
   prep_t* p = &P0;
+  set_pairs();
   prepare(X, m, hyp, p);
   double Bs[D_ * D_];
   for (int a = 0; a < E_; ++a) {  /* mean and input-output factor */
     sym(iB + a * D_ * D_, Bs);
-    rowmul(p->nu, Bs, Ar);  /* Ar = nu Bs */
+    rowmul(p->nu, Bs, Am);  /* Am = nu Bs */
     const double c0 = p->lsf2[a] - ldGa[a] / 2;
     double Ma = 0, y[D_] = {0};
     for (casadi_int i = 0; i < N_; ++i) {
       double qf = 0;
-      for (int d = 0; d < D_; ++d) qf += Ar[i + d * N_] * p->nu[i + d * N_];
+      for (int d = 0; d < D_; ++d) qf += Am[i + d * N_] * p->nu[i + d * N_];
       const double lb = exp(c0 - qf / 2) * beta[i + a * N_];
       Ma += lb;
       for (int d = 0; d < D_; ++d) y[d] += p->nu[i + d * N_] * lb;
@@ -239,31 +285,70 @@ static void block_fwd(const double** arg, double** res) {
         res[1][d + a * D_] = c;
       }
   }
-  int k = 0;
-  for (int a = 0; a < E_; ++a)
-    for (int b = a; b < E_; ++b, ++k) {
-      double Ts[D_ * D_], s, t;
-      sym(T + k * D_ * D_, Ts);
-      rowmul(p->zeta[a], Ts, Ar);
-      rowdot_half(Ar, p->zeta[a], p->lk[a], -ldG[k] / 2, uu);
-      if (a == b) {
-        for (casadi_int i = 0; i < N_; ++i) vv[i] = uu[i] + ldG[k] / 2;
-      } else {
-        rowmul(p->zeta[b], Ts, Ab_);
-        rowdot_half(Ab_, p->zeta[b], p->lk[b], 0, vv);
-      }
-      const double* W = (LAT_ && a == b && (!res[3] ? 0 : 1)) ? iK + a * N_ * N_ : 0;
-      kern_fwd(Ar, p->zeta[b], uu, vv, beta + a * N_, beta + b * N_, W, a == b, &s, &t);
-      if (res[2]) res[2][k] = s;
-      if (W) res[3][a] = t;
-    }
+  double s[P_], t[P_];
+  PAIRS_IN_PARALLEL
+  for (int q = 0; q < P_; ++q) {
+    const int k = ORDER[q], a = PA[k], b = PB[k];
+    double Ts[D_ * D_];
+    pair_t* w = PW + k;
+    pair_terms(k, p, T, ldG, w, Ts);
+    const double* W = (LAT_ && a == b && res[3]) ? iK + a * N_ * N_ : 0;
+    kern_fwd(w->A, p->zeta[b], w->u, w->v, beta + a * N_, beta + b * N_, W, a == b, s + k,
+             t + k);
+  }
+  for (int k = 0; k < P_; ++k) {
+    if (res[2]) res[2][k] = s[k];
+    if (LAT_ && res[3] && PA[k] == PB[k]) res[3][PA[k]] = t[k];
+  }
 }
 
 /* ---- reverse of the block ---- */
 static double nub[N_ * D_], zb[E_][N_ * D_], lkb[E_][N_];
-static double Arb[N_ * D_], Abb[N_ * D_], Bcb[N_ * D_], ub_[N_], vb_[N_], wab[N_], wbb[N_];
 static double sX[N_ * D_], sbeta[N_ * E_], shyp[(D_ + 2) * E_], siB[D_ * D_ * E_], sE[E_],
     sT[D_ * D_ * P_], sP[P_], sm[D_];
+
+/* pair k's reverse: Tb and ldGb of k directly, its shares of the shared adjoints into w */
+static void pair_adj(int k, const prep_t* p, const double* beta, const double* T,
+                     const double* ldG, const double* iK, double* iKb, const double* sb,
+                     const double* tb, double* Tb, double* ldGb, pair_t* w) {
+  const int a = PA[k], b = PB[k], symm = a == b;
+  const double sbk = sb ? sb[k] : 0, tbk = (tb && symm) ? tb[a] : 0;
+  double Ts[D_ * D_], Tsb[D_ * D_];
+  pair_terms(k, p, T, ldG, w, Ts);
+  const double* W = (LAT_ && symm) ? iK + a * N_ * N_ : 0;
+  double* Wb = (LAT_ && symm && iKb) ? iKb + a * N_ * N_ : 0;
+  kern_adj(w->A, p->zeta[b], w->u, w->v, beta + a * N_, beta + b * N_, W, symm, sbk, tbk,
+           w->Ab, w->Bc, w->ub, w->vb, w->wa, w->wb, Wb, w->e, w->g);
+  const double *za = p->zeta[a], *zbv = p->zeta[b];
+  double sumu = 0;
+  for (casadi_int i = 0; i < N_; ++i) {
+    sumu += w->ub[i];
+    w->lka[i] = w->ub[i];
+    w->lkb[i] = w->vb[i];
+  }
+  ldGb[k] = -sumu / 2;
+  for (int d = 0; d < D_; ++d)
+    for (casadi_int i = 0; i < N_; ++i) {
+      const casadi_int id = i + d * N_;
+      w->Ab[id] += 0.5 * w->ub[i] * za[id];
+      w->za[id] = 0.5 * w->ub[i] * w->A[id];
+      w->Bb[id] = 0.5 * w->vb[i] * zbv[id];
+      w->zb[id] = 0.5 * w->vb[i] * w->B[id] + w->Bc[id];
+    }
+  /* A = za Ts, B = zb Ts: Ts_bar = za^T Ab + zb^T Bb; zeta_bar += Ab Ts, Bb Ts */
+  for (int d = 0; d < D_; ++d)
+    for (int e = 0; e < D_; ++e) {
+      double acc = 0;
+      const double *zad = za + d * N_, *zbd = zbv + d * N_, *Are = w->Ab + e * N_,
+                   *Abe = w->Bb + e * N_;
+      for (casadi_int i = 0; i < N_; ++i) acc += zad[i] * Are[i] + zbd[i] * Abe[i];
+      Tsb[d + e * D_] = acc;
+      const double t = Ts[d + e * D_];
+      double *zad_b = w->za + d * N_, *zbd_b = w->zb + d * N_;
+      for (casadi_int i = 0; i < N_; ++i) { zad_b[i] += Are[i] * t; zbd_b[i] += Abe[i] * t; }
+    }
+  sym(Tsb, Tb + k * D_ * D_);
+}
 
 static void block_adj(const double** arg, double** res) {
   const double *X = arg[0], *m = arg[1], *beta = arg[2], *hyp = arg[3], *iB = arg[4],
@@ -276,6 +361,7 @@ static void block_adj(const double** arg, double** res) {
          *Tb = res[6] ? res[6] : sT, *ldGb = res[7] ? res[7] : sP,
          *iKb = LAT_ ? res[8] : 0;
   prep_t* p = &P0;
+  set_pairs();
   prepare(X, m, hyp, p);
   memset(nub, 0, sizeof nub);
   memset(zb, 0, sizeof zb);
@@ -290,12 +376,12 @@ static void block_adj(const double** arg, double** res) {
     double Cba[D_];
     for (int d = 0; d < D_; ++d) Cba[d] = Cb ? Cb[d + a * D_] : 0;
     sym(iB + a * D_ * D_, Bs);
-    rowmul(p->nu, Bs, Ar);
+    rowmul(p->nu, Bs, Am);
     const double c0 = p->lsf2[a] - ldGa[a] / 2;
     double y[D_] = {0}, yb[D_];
     for (casadi_int i = 0; i < N_; ++i) {  /* y = nu^T lb (needed for Bs_bar) */
       double qf = 0;
-      for (int d = 0; d < D_; ++d) qf += Ar[i + d * N_] * p->nu[i + d * N_];
+      for (int d = 0; d < D_; ++d) qf += Am[i + d * N_] * p->nu[i + d * N_];
       const double lb = exp(c0 - qf / 2) * beta[i + a * N_];
       for (int d = 0; d < D_; ++d) y[d] += p->nu[i + d * N_] * lb;
     }
@@ -309,7 +395,7 @@ static void block_adj(const double** arg, double** res) {
     for (casadi_int i = 0; i < N_; ++i) {
       double qf = 0, ny = 0;
       for (int d = 0; d < D_; ++d) {
-        qf += Ar[i + d * N_] * p->nu[i + d * N_];
+        qf += Am[i + d * N_] * p->nu[i + d * N_];
         ny += p->nu[i + d * N_] * yb[d];
       }
       const double q = exp(c0 - qf / 2), be = beta[i + a * N_], lb = q * be;
@@ -318,7 +404,7 @@ static void block_adj(const double** arg, double** res) {
       const double r = lbb * lb;
       rsum += r;
       for (int d = 0; d < D_; ++d) {
-        nub[i + d * N_] += lb * yb[d] - r * Ar[i + d * N_];
+        nub[i + d * N_] += lb * yb[d] - r * Am[i + d * N_];
         for (int e = 0; e <= d; ++e) nn[d + e * D_] += r * p->nu[i + d * N_] * p->nu[i + e * N_];
       }
     }
@@ -331,59 +417,25 @@ static void block_adj(const double** arg, double** res) {
     lsf2b[a] += rsum;
     ldGab[a] = -rsum / 2;
   }
-  int k = 0;
-  for (int a = 0; a < E_; ++a)
-    for (int b = a; b < E_; ++b, ++k) {
-      const double sbk = sb ? sb[k] : 0, tbk = (tb && a == b) ? tb[a] : 0;
-      double Ts[D_ * D_], Tsb[D_ * D_] = {0};
-      sym(T + k * D_ * D_, Ts);
-      const int symm = a == b;
-      rowmul(p->zeta[a], Ts, Ar);
-      rowdot_half(Ar, p->zeta[a], p->lk[a], -ldG[k] / 2, uu);
-      if (symm) {
-        memcpy(Ab_, Ar, sizeof Ar);
-        for (casadi_int i = 0; i < N_; ++i) vv[i] = uu[i] + ldG[k] / 2;
-      } else {
-        rowmul(p->zeta[b], Ts, Ab_);
-        rowdot_half(Ab_, p->zeta[b], p->lk[b], 0, vv);
-      }
-      const double* W = (LAT_ && symm) ? iK + a * N_ * N_ : 0;
-      double* Wb = (LAT_ && symm && iKb) ? iKb + a * N_ * N_ : 0;
-      kern_adj(Ar, p->zeta[b], uu, vv, beta + a * N_, beta + b * N_, W, symm, sbk, tbk,
-               Arb, Bcb, ub_, vb_, wab, wbb, Wb);
-      const double *za = p->zeta[a], *zbv = p->zeta[b];
-      double sumu = 0;
-      for (casadi_int i = 0; i < N_; ++i) {
-        sumu += ub_[i];
-        lkb[a][i] += ub_[i];
-        lkb[b][i] += vb_[i];
-        betab[i + a * N_] += wab[i];
-        betab[i + b * N_] += wbb[i];
-      }
-      ldGb[k] = -sumu / 2;
-      for (int d = 0; d < D_; ++d)
-        for (casadi_int i = 0; i < N_; ++i) {
-          const casadi_int id = i + d * N_;
-          Arb[id] += 0.5 * ub_[i] * za[id];
-          zb[a][id] += 0.5 * ub_[i] * Ar[id];
-          Abb[id] = 0.5 * vb_[i] * zbv[id];
-          zb[b][id] += 0.5 * vb_[i] * Ab_[id] + Bcb[id];
-        }
-      /* Ar = za Ts, Ab = zb Ts: Ts_bar = za^T Arb + zb^T Abb; z_bar += Arb Ts, Abb Ts */
-      for (int d = 0; d < D_; ++d)
-        for (int e = 0; e < D_; ++e) {
-          double acc = 0;
-          const double *zad = za + d * N_, *zbd = zbv + d * N_, *Are = Arb + e * N_,
-                       *Abe = Abb + e * N_;
-          for (casadi_int i = 0; i < N_; ++i) acc += zad[i] * Are[i] + zbd[i] * Abe[i];
-          Tsb[d + e * D_] = acc;
-          const double t = Ts[d + e * D_];
-          double* zad_b = zb[a] + d * N_;
-          double* zbd_b = zb[b] + d * N_;
-          for (casadi_int i = 0; i < N_; ++i) { zad_b[i] += Are[i] * t; zbd_b[i] += Abe[i] * t; }
-        }
-      sym(Tsb, Tb + k * D_ * D_);
+  PAIRS_IN_PARALLEL
+  for (int q = 0; q < P_; ++q) {
+    const int k = ORDER[q];
+    pair_adj(k, p, beta, T, ldG, iK, iKb, sb, tb, Tb, ldGb, PW + k);
+  }
+  for (int k = 0; k < P_; ++k) {  /* the pairs' shares, summed in pair order */
+    const int a = PA[k], b = PB[k];
+    const pair_t* w = PW + k;
+    for (casadi_int i = 0; i < N_; ++i) {
+      lkb[a][i] += w->lka[i];
+      lkb[b][i] += w->lkb[i];
+      betab[i + a * N_] += w->wa[i];
+      betab[i + b * N_] += w->wb[i];
     }
+    for (casadi_int id = 0; id < N_ * D_; ++id) {
+      zb[a][id] += w->za[id];
+      zb[b][id] += w->zb[id];
+    }
+  }
   for (int a = 0; a < E_; ++a) {  /* zeta_a = nu * iell2_a;  lk_a = lsf2_a - sum nu^2 iell2 / 2 */
     double s = 0;
     for (casadi_int i = 0; i < N_; ++i) s += lkb[a][i];
@@ -414,6 +466,7 @@ EXPORT int NAME(const double** arg, double** res, casadi_int* iw, double* w, int
   block_fwd(arg, res);
   return 0;
 }
+EXPORT void CAT(NAME, _set_threads)(int n) { n_threads = n < 1 ? 1 : n; }
 EXPORT casadi_int CAT(NAME, _n_in)(void) { return NIN; }
 EXPORT casadi_int CAT(NAME, _n_out)(void) { return NOUT; }
 EXPORT const casadi_int* CAT(NAME, _sparsity_in)(casadi_int i) { return sp_in(i); }
