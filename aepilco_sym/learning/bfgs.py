@@ -1,21 +1,27 @@
 """Full BFGS with a Wolfe-Powell line search: the search the original PILCO package uses for
 policies with fewer than 1000 parameters, written here from its description.
 
-Each iteration minimises along s = -H g (H the inverse-Hessian estimate, explicit n x n) by a
-line search that brackets and interpolates under the Wolfe-Powell conditions
+Each iteration minimises along s = -H g (H the inverse-Hessian estimate, explicit n x n,
+H0 = I) with d0 = g . s < 0. A trial step z (x + z s) is classified by the Wolfe-Powell
+conditions with rho = 0 (no sufficient-decrease margin) and a loose sig = 0.5:
 
-    f(x + z s) <= f(x) + rho z d0    (sufficient decrease; rho = 0: any decrease)
-    |g(x + z s) . s| <= sig |d0|      (curvature; sig = 0.5 is loose)
+    "high"   f(z) > f0 + rho z d0
+    "steep"  not high, slope d(z) < sig d0         (still descending fast: go further)
+    "rising" not high, slope d(z) > -sig d0        (overshot the minimum)
+    "wolfe"  not high, |d(z)| <= -sig d0            (accept)
 
-with d0 = g(x) . s < 0. While the slope is still steeply negative the step is extrapolated by
-a cubic fit, at most ``ext`` times the current step per evaluation; once a bracket exists, a
-quadratic or cubic fit interpolates, kept a fraction ``intp`` away from the bracket's ends. A
-line search gets at most ``max_evals`` evaluations. Its first trial step is the previous
-accepted step times the ratio of the previous to the new initial slope, at most ``ratio``
-(the first line search, along -g, tries 1 / (1 + |g|^2)). After an accepted step H is updated
-by the BFGS formula (y^T s > 0 holds there by the curvature condition). A failed line search
-restarts from the last point with H = I (steepest descent); two failures in a row end the
-search. The other WolfeSettings are the variants measured against these (the issue notes).
+Extrapolation: while a trial is "steep", the next one is the minimiser of the cubic through
+the last two points, kept between 1 + intp and ext times their distance beyond the older one
+(ext = 5: a step grows at most ~5x per evaluation). Interpolation: the bracket [lo, hi] (lo
+the last point that was neither high nor rising) shrinks by the cubic through its ends, kept a
+fraction intp = 0.1 inside it; each round first asks whether the lower end is a Wolfe point.
+A line search has at most max_evals = 30 evaluations and returns the lower end of its final
+bracket, which may be the start (a failure). The first trial step of a line search is the
+previous one's accepted step z, limited to [1e-7, 1] / |s| (a step of length at most 1 in
+parameter space); the first line search tries 1 / (1 + |g|^2). After a Wolfe step H takes
+the BFGS update (y^T s > 0 holds there by the curvature condition); after a failed line
+search the search goes on from its best point with H kept, and two failures in a row end
+it. ``WolfeSettings`` holds these constants and the variants measured against them.
 """
 
 from __future__ import annotations
@@ -46,10 +52,14 @@ class WolfeSettings:
     ext: float = 5.0  # largest extrapolation factor per evaluation
     intp: float = 0.1  # new points keep this fraction of the bracket away from its ends
     max_evals: int = 30  # evaluations per line search
-    ratio: float = 10.0  # next first trial step: previous step x slope ratio, at most this
-    step_rule: str = "ratio"  # "ratio" (as the original) or "unit" (z = 1, textbook BFGS)
-    scale_h0: bool = False  # size H0 by y^T s / y^T y after the first step (Nocedal-Wright)
-    restart_every: int | None = None  # forget H (steepest descent) every so many line searches
+    step_rule: str = "previous"  # first trial step: "previous" accepted z (the original's),
+    # or "ratio": previous z times the ratio of the previous to the new initial slope
+    # (Nocedal-Wright Eq. 3.60), at most ``ratio``, with no length limit
+    ratio: float = 10.0
+    reset_on_failure: bool = False  # forget H (steepest descent) after a failed line search
+
+
+HIGH, STEEP, RISING, WOLFE = "high", "steep", "rising", "wolfe"
 
 
 def _cubic_min(a, fa, da, b, fb, db) -> float:
@@ -66,144 +76,123 @@ def _cubic_min(a, fa, da, b, fb, db) -> float:
     return b - (b - a) * (db + d2 - d1) / den if den != 0 else math.nan
 
 
-class _Search:
-    """One line search's evaluations: the budget, the Wolfe tests and the best point."""
+class _Point:
+    """A trial step z along s: value, slope and the evaluated point."""
 
-    def __init__(self, fg, x, f0, d0, s, cfg: WolfeSettings):
-        self.fg, self.x, self.f0, self.d0, self.s, self.cfg = fg, x, f0, d0, s, cfg
-        self.n = 0
-        self.best = None  # (z, x, f, g) of the lowest value seen
+    __slots__ = ("z", "f", "d", "x", "g")
 
-    def __call__(self, z):
-        xz = self.x + z * self.s
-        fz, gz = self.fg(xz)
-        self.n += 1
-        if self.best is None or fz < self.best[2]:
-            self.best = (z, xz, fz, gz)
-        return (z, fz, _dot(gz, self.s)), xz, gz
-
-    def decreases(self, pt) -> bool:
-        return pt[1] <= self.f0 + self.cfg.rho * pt[0] * self.d0
-
-    def flat(self, pt) -> bool:
-        return abs(pt[2]) <= -self.cfg.sig * self.d0
-
-    def left(self) -> bool:
-        return self.n < self.cfg.max_evals
+    def __init__(self, z, f, d, x, g):
+        self.z, self.f, self.d, self.x, self.g = z, f, d, x, g
 
 
 def line_search(fg, x, f0, g0, s, z, cfg: WolfeSettings):
-    """Wolfe-Powell line search from x along s with first trial step z.
+    """Wolfe-Powell line search from x along s with first trial step z (module docstring).
 
-    ``fg(x) -> (f, g)``. Bracketing by extrapolation, then zooming by interpolation (Nocedal
-    & Wright Algorithms 3.5 and 3.6, with the safeguards of the module docstring). Returns
-    (ok, x_new, f_new, g_new, n_evals): ok says whether the Wolfe-Powell conditions hold at
-    x_new; otherwise x_new is the best point evaluated (or x if none was lower).
+    ``fg(x) -> (f, g)``. Returns (ok, z_end, x_new, f_new, g_new, n_evals): ok says whether
+    the Wolfe-Powell conditions hold at x_new = x + z_end s, the lower end of the final
+    bracket (x itself with z_end = 0 when nothing lower than f0 was found).
     """
     d0 = _dot(g0, s)
-    ls = _Search(fg, x, f0, d0, s, cfg)
-    prev = (0.0, f0, d0)
-    while ls.left():
-        pt, xz, gz = ls(z)
-        if not ls.decreases(pt) or (ls.n > 1 and pt[1] >= prev[1]):
-            return _zoom(ls, prev, pt)
-        if ls.flat(pt):
-            return True, xz, pt[1], gz, ls.n
-        if pt[2] >= 0:
-            return _zoom(ls, pt, prev)
-        znew = _cubic_min(*prev, *pt)  # extrapolate: a step beyond z, at most ext * z
-        lo, hi = z + cfg.intp * (z - prev[0]), cfg.ext * z
-        z = znew if math.isfinite(znew) and lo <= znew <= hi else hi
-        prev = pt
-    return _failed(ls, x, f0, g0)
+    n = 0
 
+    def kind(p: _Point) -> str:
+        if p.f > f0 + cfg.rho * p.z * d0:
+            return HIGH
+        if p.d < cfg.sig * d0:
+            return STEEP
+        return RISING if p.d > -cfg.sig * d0 else WOLFE
 
-def _zoom(ls: _Search, lo, hi):
-    """Shrink the bracket [lo, hi] (lo: the end with sufficient decrease and the lower
-    value) until a point satisfies both conditions or the budget is spent."""
-    while ls.left():
-        a, b = sorted((lo[0], hi[0]))
-        gap = ls.cfg.intp * (b - a)
-        z = _cubic_min(*lo, *hi)
-        if not math.isfinite(z):
-            z = (a + b) / 2
-        pt, xz, gz = ls(min(max(z, a + gap), b - gap))
-        if not ls.decreases(pt) or pt[1] >= lo[1]:
-            hi = pt
+    def probe(zt: float) -> _Point:
+        nonlocal n
+        n += 1
+        xz = x + zt * s
+        fz, gz = fg(xz)
+        return _Point(zt, fz, _dot(gz, s), xz, gz)
+
+    older = low = _Point(0.0, f0, d0, x, g0)
+    high = probe(z)
+    while kind(high) == STEEP and n < cfg.max_evals:  # extrapolate
+        older, low = low, high
+        width = low.z - older.z
+        w = _cubic_min(0.0, 0.0, older.d, width, low.f - older.f, low.d)
+        if not (math.isfinite(w) and width <= w <= cfg.ext * width):
+            w = cfg.ext * width
+        high = probe(older.z + max(w, (1 + cfg.intp) * width))
+    while True:  # interpolate in [low, high]
+        best = high if high.f < low.f else low
+        if kind(best) == WOLFE or n >= cfg.max_evals:
+            break
+        width = high.z - low.z
+        w = _cubic_min(0.0, 0.0, low.d, width, high.f - low.f, high.d)
+        if not (math.isfinite(w) and 0 <= w <= width):
+            w = width / 2
+        mid = probe(low.z + min(max(w, cfg.intp * width), (1 - cfg.intp) * width))
+        k = kind(mid)
+        if k == HIGH or (k != STEEP and mid.d > 0):
+            high = mid
         else:
-            if ls.flat(pt):
-                return True, xz, pt[1], gz, ls.n
-            if pt[2] * (hi[0] - lo[0]) >= 0:
-                hi = lo
-            lo = pt
-    return _failed(ls, ls.x, ls.f0, None)
-
-
-def _failed(ls: _Search, x, f0, g0):
-    if ls.best is not None and ls.best[2] < f0:
-        _, xb, fb, gb = ls.best
-        return False, xb, fb, gb, ls.n
-    return False, x, f0, g0, ls.n
+            low = mid
+    return kind(best) == WOLFE, best.z, best.x, best.f, best.g, n
 
 
 def bfgs_wolfe(fg, x0, max_iter: int, cfg: WolfeSettings | None = None, stop=None):
     """Minimise ``fg(x) -> (f, g)`` from x0 with at most ``max_iter`` line searches.
 
-    ``stop(n_iter, f) -> bool``, asked after each line search, may end the search early
-    (a progress rule). Returns (x, f, n_iter, status). ``fg`` is normally a
+    ``stop(n_iter, f) -> bool``, asked after each successful line search, may end the search
+    early (a progress rule). Returns (x, f, n_iter, status). ``fg`` is normally a
     util.tracker.BestTracker, which keeps the best point evaluated.
     """
     cfg = WolfeSettings() if cfg is None else cfg
+    if cfg.step_rule not in ("previous", "ratio"):
+        raise ValueError(f"step_rule must be 'previous' or 'ratio', got {cfg.step_rule!r}")
     x = np.array(x0, dtype=float)
     f, g = fg(x)
     n = x.size
     H = np.eye(n)
-    scaled = False
-    failed_before = False
-    z = 1.0 / (1.0 + _dot(g, g))  # first step: steepest descent, a cautious length
+    s = -g
+    z = 1.0 / (1.0 - _dot(g, s))  # first step: steepest descent, a cautious length
     d_prev = None
+    failed_before = False
     status = "iteration limit"
     it = 0
     while it < max_iter:
-        if not np.all(np.isfinite(g)) or _dot(g, g) == 0.0:
-            status = "zero or non-finite gradient"
-            break
-        if cfg.restart_every and it and it % cfg.restart_every == 0:
-            H, scaled = np.eye(n), False
-        s = -_matvec(H, g)
-        if _dot(g, s) >= 0:  # not a descent direction (round-off in H): restart
-            H, scaled = np.eye(n), False
-            s = -g
         d = _dot(g, s)
-        if d_prev is not None and cfg.step_rule == "ratio":
+        if not (math.isfinite(d) and d < 0):  # zero gradient, or H lost definiteness
+            if _dot(g, g) == 0.0 or not np.all(np.isfinite(g)):
+                status = "zero or non-finite gradient"
+                break
+            H, s, d_prev = np.eye(n), -g, None  # round-off in H: steepest descent
+            d = _dot(g, s)
+        norm_s = math.sqrt(_dot(s, s))
+        if cfg.step_rule == "previous":
+            z = max(min(z, 1.0 / norm_s), 1e-7 / norm_s)
+        elif d_prev is not None:
             z = z * min(cfg.ratio, d_prev / d)
         it += 1
-        ok, x1, f1, g1, _ = line_search(fg, x, f, g, s, z, cfg)
+        ok, z1, x1, f1, g1, _ = line_search(fg, x, f, g, s, z, cfg)
         if ok:
             step, y = x1 - x, g1 - g
             ys = _dot(y, step)
             if ys > 0:
-                if cfg.scale_h0 and not scaled:  # size H0 by the first curvature pair
-                    H *= ys / _dot(y, y)
-                    scaled = True
                 r = 1.0 / ys
                 Hy = _matvec(H, y)
                 H += (r * r * _dot(y, Hy) + r) * np.outer(step, step) \
                     - r * (np.outer(Hy, step) + np.outer(step, Hy))
-            z_used = float(np.linalg.norm(step) / np.linalg.norm(s))
-            x, f, g = x1, f1, g1
-            z, d_prev = (z_used, d) if cfg.step_rule == "ratio" else (1.0, None)
             failed_before = False
-            if stop is not None and stop(it, f):
-                status = "stalled"
-                break
-            continue
-        if f1 < f:  # no Wolfe point, but a decrease: keep it
-            x, f, g = x1, f1, g1 if g1 is not None else g
-        if failed_before:
+        elif failed_before:
+            x, f, g = x1, f1, g1
             status = "line search failed twice"
             break
-        failed_before = True
-        H, scaled = np.eye(n), False
-        z, d_prev = 1.0 / (1.0 + _dot(g, g)), None
+        else:
+            failed_before = True
+            if cfg.reset_on_failure:
+                H = np.eye(n)
+        x, f, g = x1, f1, g1
+        z, d_prev = z1, d
+        if cfg.step_rule == "ratio" and z1 == 0:  # nothing accepted: start afresh
+            z, d_prev = 1.0 / (1.0 + _dot(g, g)), None
+        s = -_matvec(H, g)
+        if ok and stop is not None and stop(it, f):
+            status = "stalled"
+            break
     return x, f, it, status

@@ -41,7 +41,7 @@ def test_line_search_meets_the_wolfe_powell_conditions(z0):
     f0, g0 = fg(x)
     s = -g0
     cfg = WolfeSettings(rho=1e-4, sig=0.1)
-    ok, x1, f1, g1, n = line_search(fg, x, f0, g0, s, z0, cfg)
+    ok, _, x1, f1, g1, n = line_search(fg, x, f0, g0, s, z0, cfg)
     assert ok and n <= cfg.max_evals
     z = (x1 - x) @ s / (s @ s)
     assert f1 <= f0 + cfg.rho * z * (g0 @ s)

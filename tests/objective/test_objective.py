@@ -154,14 +154,14 @@ def test_bad_theta_and_moments_input(setup):
 
 
 class _CliffObjective:
-    """sum_i sqrt(1 + (x_i - 3)^2), NaN beyond x_i > 10: far from its minimum the gradient is
+    """sum_i sqrt(1 + (x_i - 3)^2), NaN beyond x_i > 6: far from its minimum the gradient is
     nearly constant, so secant steps and extrapolations are long and probe the NaN region."""
 
     n_params = 2
 
     def value_and_grad(self, x):
         d = np.asarray(x) - 3.0
-        if np.any(x > 10.0):
+        if np.any(x > 6.0):
             return np.nan, np.full(2, np.nan)
         r = np.sqrt(1.0 + d * d)
         return float(r.sum()), d / r
