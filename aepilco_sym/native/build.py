@@ -2,10 +2,11 @@
 
 Every .so the package builds (the GP-moments block, a generated objective, an exported
 policy) goes through ``compile_shared``: each .c file is compiled with its own flags plus
--fPIC, then linked with plain ``-shared ... -lm``. Linking without -ffast-math matters: gcc
-would add crtfastmath.o, whose constructor turns on flush-to-zero for the whole process.
-Libraries that use OpenMP pass -fopenmp to both steps. The result is moved into place with os.replace, so concurrent processes never load a partial
-file. ``cached_library`` keys a library by a hash of its sources, flags, compiler and CPU.
+-fPIC, then linked with ``-shared ... -lm`` (plus -fopenmp for libraries that use OpenMP).
+Linking without -ffast-math matters: gcc would add crtfastmath.o, whose constructor turns on
+flush-to-zero for the whole process. The result is moved into place with os.replace, so
+concurrent processes never load a partial file. ``cached_library`` keys a library by a hash
+of its sources, flags, link flags, compiler and CPU.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ and the stall rule ends a creeping search (a cliff of non-finite values: test_ob
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -81,3 +83,38 @@ def test_the_stall_rule_ends_a_converged_search_early():
     assert early.J == pytest.approx(full.J, rel=1e-6)
     with pytest.raises(ValueError, match="stall rule is a setting of 'bfgs-wp'"):
         optimize_policy(Q(), np.ones(6), method="lbfgsb", stall=(5, 1e-6))
+
+
+def test_the_search_retraces_the_original_package_on_the_shared_instance():
+    """The original package's J after each line search on a fixed cart-pole policy search
+    (tests/data/cartpole-policy-search.npz, from ../shared/bench; recorded under Octave). The
+    same algorithm from the same start follows it until round-off takes the two apart (about
+    the 13th line search); the Nocedal-Wright slope-ratio step rule leaves it by 4e-4 at the
+    4th."""
+    import aepilco_sym as ae
+    from aepilco_sym.problems import CARTPOLE
+
+    d = np.load(Path(__file__).parents[1] / "data" / "cartpole-policy-search.npz")
+    obj = ae.make_objective(CARTPOLE, d["X"], d["Y"], log_hyp=d["log_hyp"], n_centres=10)
+    theta0 = obj.rbf_params(d["centres"], d["targets"], d["log_lengthscales"])
+    assert obj.value(theta0) == pytest.approx(float(d["J0"]), rel=1e-10)
+    trace = []
+    bfgs_wolfe(BestTracker(obj.value_and_grad), theta0, 10,
+               stop=lambda it, f: trace.append(f) or False)
+    assert len(trace) == 10  # every line search met the Wolfe-Powell conditions
+    np.testing.assert_allclose(trace, d["reference_J_trace"][1:11], rtol=1e-5)
+
+
+def test_two_failed_line_searches_restart_once_then_end():
+    """With a gradient of the wrong sign no line search can succeed: the original's search
+    ends after two, this one restarts once (H = I) and ends after the restart's two."""
+    def wrong(x):
+        return float(x @ x), -2 * x  # the true gradient is +2x
+
+    x0 = np.ones(3)
+    for restart, n_ls in ((False, 2), (True, 4)):
+        tr = BestTracker(wrong)
+        x, f, it, status = bfgs_wolfe(tr, x0, 50, WolfeSettings(restart=restart))
+        assert (it, status) == (n_ls, "line search failed twice")
+        assert np.array_equal(x, x0) and f == 3.0  # nothing lower was found
+        assert len(tr.history) == 1 + 30 * n_ls  # each failure spent its 30 evaluations
