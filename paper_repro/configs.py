@@ -127,8 +127,8 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     trials, centres = s.trials, s.n_centres
     if quick:  # ours: small enough for the test suite and a few-minute smoke run
         trials, centres, iters = 2, 10, 3
-    # the reference package's own search (BFGS, Wolfe-Powell line search), by name: the
-    # reproduction does not follow a later change of the learner's default
+    # the search by name, so the reproduction does not follow a later change of the
+    # learner's default: "bfgs-wp", the one every committed grid ran with
     return LearnerConfig(optimizer="bfgs-wp", method=learner_method, alpha=alpha,
                          alpha_decay=decay, literal_sign=literal, trials=trials, seed=seed,
                          max_iter=iters,

@@ -52,13 +52,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      default=None, metavar="K",
                      help="end the run K trials after the first solved one")
     run.add_argument("--optimizer", choices=OPTIMIZERS,
-                     help="policy search: bfgs-wp (full BFGS, Wolfe-Powell line search: the "
-                     "original package's; the default), lbfgsb (scipy L-BFGS-B) or ipopt")
+                     help="policy search: bfgs-wp (full BFGS, Wolfe-Powell line search; the "
+                     "default), bfgs-wp-orig (the original package's own BFGS search), "
+                     "lbfgsb (scipy L-BFGS-B) or ipopt")
     run.add_argument("--max-iter", type=int_at_least("--max-iter"),
                      help="policy search budget per trial in line searches (default 150); "
                      "the cap with --stall-window")
     run.add_argument("--stall-window", type=int_at_least("--stall-window"), metavar="W",
-                     help="bfgs-wp: end a search once W line searches lowered J by less than "
+                     help="bfgs-wp(-orig): end a search once W line searches lowered J by "
+                     "less than "
                      "--stall-tol (relative)")
     run.add_argument("--stall-tol", type=finite("--stall-tol"), metavar="TOL",
                      help="default 1e-3")

@@ -56,6 +56,7 @@ class WolfeSettings:
     ext: float = 5.0  # largest extrapolation factor per evaluation
     intp: float = 0.1  # new points keep this fraction of the bracket away from its ends
     max_evals: int = 30  # evaluations per line search
+    search: str = "original"  # line search: "original" (line_search) or "zoom"
     step_rule: str = "previous"  # first trial step: "previous" accepted z (the original's),
     # or "ratio": previous z times the ratio of the previous to the new initial slope
     # (Nocedal-Wright Eq. 3.60), at most ``ratio``, with no length limit
@@ -141,6 +142,93 @@ def line_search(fg, x, f0, g0, s, z, cfg: WolfeSettings):
     return kind(best) == WOLFE, best.z, best.x, best.f, best.g, n
 
 
+class _Search:
+    """One line search's evaluations: the budget, the Wolfe tests and the best point."""
+
+    def __init__(self, fg, x, f0, d0, s, cfg: WolfeSettings):
+        self.fg, self.x, self.f0, self.d0, self.s, self.cfg = fg, x, f0, d0, s, cfg
+        self.n = 0
+        self.best = None  # (z, x, f, g) of the lowest value seen
+
+    def __call__(self, z):
+        xz = self.x + z * self.s
+        fz, gz = self.fg(xz)
+        self.n += 1
+        if self.best is None or fz < self.best[2]:
+            self.best = (z, xz, fz, gz)
+        return (z, fz, _dot(gz, self.s)), xz, gz
+
+    def decreases(self, pt) -> bool:
+        return pt[1] <= self.f0 + self.cfg.rho * pt[0] * self.d0
+
+    def flat(self, pt) -> bool:
+        return abs(pt[2]) <= -self.cfg.sig * self.d0
+
+    def left(self) -> bool:
+        return self.n < self.cfg.max_evals
+
+
+def zoom_line_search(fg, x, f0, g0, s, z, cfg: WolfeSettings):
+    """Wolfe-Powell line search from x along s with first trial step z.
+
+    ``fg(x) -> (f, g)``. Bracketing by extrapolation, then zooming by interpolation (Nocedal
+    & Wright Algorithms 3.5 and 3.6, with the safeguards of the module docstring). Returns
+    (ok, x_new, f_new, g_new, n_evals): ok says whether the Wolfe-Powell conditions hold at
+    x_new; otherwise x_new is the best point evaluated (or x if none was lower).
+    """
+    d0 = _dot(g0, s)
+    ls = _Search(fg, x, f0, d0, s, cfg)
+    ls.g0 = g0
+    prev = (0.0, f0, d0)
+    while ls.left():
+        pt, xz, gz = ls(z)
+        if not ls.decreases(pt) or (ls.n > 1 and pt[1] >= prev[1]):
+            return _zoom(ls, prev, pt)
+        if ls.flat(pt):
+            return _done(ls, xz, pt[1], gz)
+        if pt[2] >= 0:
+            return _zoom(ls, pt, prev)
+        znew = _cubic_min(*prev, *pt)  # extrapolate: a step beyond z, at most ext * z
+        lo, hi = z + cfg.intp * (z - prev[0]), cfg.ext * z
+        z = znew if math.isfinite(znew) and lo <= znew <= hi else hi
+        prev = pt
+    return _failed(ls, x, f0, g0)
+
+
+def _zoom(ls: _Search, lo, hi):
+    """Shrink the bracket [lo, hi] (lo: the end with sufficient decrease and the lower
+    value) until a point satisfies both conditions or the budget is spent."""
+    while ls.left():
+        a, b = sorted((lo[0], hi[0]))
+        gap = ls.cfg.intp * (b - a)
+        z = _cubic_min(*lo, *hi)
+        if not math.isfinite(z):
+            z = (a + b) / 2
+        pt, xz, gz = ls(min(max(z, a + gap), b - gap))
+        if not ls.decreases(pt) or pt[1] >= lo[1]:
+            hi = pt
+        else:
+            if ls.flat(pt):
+                return _done(ls, xz, pt[1], gz)
+            if pt[2] * (hi[0] - lo[0]) >= 0:
+                hi = lo
+            lo = pt
+    return _failed(ls, ls.x, ls.f0, ls.g0)
+
+
+def _done(ls: _Search, x1, f1, g1):
+    z = float(np.linalg.norm(x1 - ls.x) / np.linalg.norm(ls.s))
+    return True, z, x1, f1, g1, ls.n
+
+
+def _failed(ls: _Search, x, f0, g0):
+    if ls.best is not None and ls.best[2] < f0:
+        zb, xb, fb, gb = ls.best
+        return False, zb, xb, fb, gb, ls.n
+    return False, 0.0, x, f0, g0, ls.n
+
+
+
 def bfgs_wolfe(fg, x0, max_iter: int, cfg: WolfeSettings | None = None, stop=None):
     """Minimise ``fg(x) -> (f, g)`` from x0 with at most ``max_iter`` line searches.
 
@@ -151,6 +239,9 @@ def bfgs_wolfe(fg, x0, max_iter: int, cfg: WolfeSettings | None = None, stop=Non
     cfg = WolfeSettings() if cfg is None else cfg
     if cfg.step_rule not in ("previous", "ratio"):
         raise ValueError(f"step_rule must be 'previous' or 'ratio', got {cfg.step_rule!r}")
+    if cfg.search not in SEARCHES:
+        raise ValueError(f"search must be one of {tuple(SEARCHES)}, got {cfg.search!r}")
+    search = SEARCHES[cfg.search]
     x = np.array(x0, dtype=float)
     f, g = fg(x)
     n = x.size
@@ -175,7 +266,7 @@ def bfgs_wolfe(fg, x0, max_iter: int, cfg: WolfeSettings | None = None, stop=Non
         elif d_prev is not None:
             z = z * min(cfg.ratio, d_prev / d)
         it += 1
-        ok, z1, x1, f1, g1, _ = line_search(fg, x, f, g, s, z, cfg)
+        ok, z1, x1, f1, g1, _ = search(fg, x, f, g, s, z, cfg)
         if ok:
             step, y = x1 - x, g1 - g
             ys = _dot(y, step)
@@ -196,14 +287,22 @@ def bfgs_wolfe(fg, x0, max_iter: int, cfg: WolfeSettings | None = None, stop=Non
             continue
         else:
             failed_before = True
-            if cfg.reset_on_failure:
-                H = np.eye(n)
         x, f, g = x1, f1, g1
         z, d_prev = z1, d
-        if cfg.step_rule == "ratio" and z1 == 0:  # nothing accepted: start afresh
-            z, d_prev = 1.0 / (1.0 + _dot(g, g)), None
+        if not ok and cfg.reset_on_failure:  # steepest descent with the first step
+            H, z, d_prev = np.eye(n), 1.0 / (1.0 + _dot(g, g)), None
         s = -_matvec(H, g)
         if ok and stop is not None and stop(it, f):
             status = "stalled"
             break
     return x, f, it, status
+
+
+SEARCHES = {"original": line_search, "zoom": zoom_line_search}
+
+#: The two searches by name (learning/optimizer.py): the original package's, and the one
+#: this project measured as the better default for learning (the issue-13 notes): the
+#: Nocedal-Wright zoom with the slope-ratio first step and steepest descent after a failure.
+PRESETS = {"bfgs-wp-orig": WolfeSettings(),
+           "bfgs-wp": WolfeSettings(search="zoom", step_rule="ratio", reset_on_failure=True,
+                                    restart=False)}

@@ -66,12 +66,13 @@ class LearnerConfig:
     default_rng([seed, k])."""
     optimizer: str = "bfgs-wp"
     """Policy search (learning/optimizer.py): 'bfgs-wp' (full BFGS with a Wolfe-Powell line
-    search, the original package's; the default), 'lbfgsb' (scipy L-BFGS-B) or 'ipopt'."""
+    search; the default), 'bfgs-wp-orig' (the original package's own BFGS search), 'lbfgsb'
+    (scipy L-BFGS-B) or 'ipopt'."""
     max_iter: int = 150
     """Policy search budget per trial in line searches (the reference: 150); with
     ``stall_window`` it is the cap."""
     stall_window: int | None = None
-    """'bfgs-wp' only: end a search once this many line searches lowered J by less than
+    """The BFGS searches only: end a search once this many line searches lowered J by less than
     ``stall_tol`` (relative); None = always use the whole budget."""
     stall_tol: float = 1e-3
     """Relative decrease of J over ``stall_window`` line searches that counts as progress."""
@@ -119,9 +120,9 @@ class LearnerConfig:
                                  f"{self.policy!r}")
         if self.stall_window is not None:
             integer(self.stall_window, "stall_window")
-            if self.optimizer != "bfgs-wp":
-                raise ValueError(f"stall_window is a setting of optimizer 'bfgs-wp', not of "
-                                 f"{self.optimizer!r}")
+            if not self.optimizer.startswith("bfgs-wp"):
+                raise ValueError(f"stall_window is a setting of the BFGS searches, not of "
+                                 f"optimizer {self.optimizer!r}")
         if not finite_scalar(self.stall_tol, "stall_tol") >= 0:
             raise ValueError(f"stall_tol must be >= 0, got {self.stall_tol}")
         if self.stop_after_success is not None:

@@ -1,7 +1,9 @@
 """Policy optimisation on the objective graph, by name:
 
 - ``"lbfgsb"``: scipy's L-BFGS-B (``"bfgs"`` in run folders written before the others);
-- ``"bfgs-wp"``: full BFGS with a Wolfe-Powell line search, the original package's (bfgs.py);
+- ``"bfgs-wp"``: full BFGS with a Wolfe-Powell line search (bfgs.py, preset "bfgs-wp": the
+  Nocedal-Wright zoom, slope-ratio first step, steepest descent after a failure), the default;
+- ``"bfgs-wp-orig"``: the original package's own BFGS search (bfgs.py, preset "bfgs-wp-orig");
 - ``"ipopt"``: IPOPT with a limited-memory Hessian.
 
 All return the best parameters seen (copied at evaluation time, so later iterates cannot
@@ -20,9 +22,9 @@ from scipy.optimize import minimize
 
 from ..util.tracker import BestTracker
 from ..util.validate import integer
-from .bfgs import bfgs_wolfe
+from .bfgs import PRESETS, bfgs_wolfe
 
-METHODS = ("lbfgsb", "bfgs-wp", "ipopt")
+METHODS = ("lbfgsb", "bfgs-wp", "bfgs-wp-orig", "ipopt")
 
 
 @dataclass
@@ -65,16 +67,18 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
 
     ``max_iter`` is the budget in line searches (the reference package's unit: 150).
     method 'lbfgsb': scipy L-BFGS-B, one iteration per line search, at most 3 max_iter + 20
-    evaluations. 'bfgs-wp': bfgs.bfgs_wolfe, at most 30 evaluations per line search.
+    evaluations. 'bfgs-wp', 'bfgs-wp-orig': bfgs.bfgs_wolfe with that preset, at most 30
+    evaluations per line search.
     'ipopt': IPOPT with a limited-memory Hessian on the same graph, ``max_iter`` iterations.
-    ``stall = (window, rel_tol)`` ('bfgs-wp' only) ends the search earlier, once ``window``
+    ``stall = (window, rel_tol)`` (the BFGS searches only) ends the search earlier, once ``window``
     line searches lowered J by less than ``rel_tol`` relative (``Stall``); ``max_iter`` is
     then the cap. ``callback(n_eval, J, best_J)``.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if stall is not None and method != "bfgs-wp":
-        raise ValueError(f"the stall rule is a setting of 'bfgs-wp', not of {method!r}")
+    if stall is not None and method not in PRESETS:
+        raise ValueError(f"the stall rule is a setting of the BFGS searches "
+                         f"({', '.join(PRESETS)}), not of {method!r}")
     integer(max_iter, "max_iter")
     theta0 = np.asarray(theta0, float).copy()
     tr = BestTracker(objective.value_and_grad, callback, warn=True)
@@ -86,9 +90,9 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
         res = minimize(tr, theta0, jac=True, method="L-BFGS-B",
                        options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
         status, success, nit = str(res.message), bool(res.success), int(res.nit)
-    elif method == "bfgs-wp":
+    elif method in PRESETS:
         rule = None if stall is None else Stall(*stall)
-        _, _, nit, status = bfgs_wolfe(tr, theta0, int(max_iter), stop=rule)
+        _, _, nit, status = bfgs_wolfe(tr, theta0, int(max_iter), PRESETS[method], stop=rule)
         success = status in ("iteration limit", "stalled")
     else:
         status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)

@@ -2,7 +2,7 @@
 
 Every .so the package builds (the GP-moments block, a generated objective, an exported
 policy) goes through ``compile_shared``: each .c file is compiled with its own flags plus
--fPIC, then linked with ``-shared ... -lm`` (plus -fopenmp for libraries that use OpenMP).
+-fPIC, then linked with ``-shared ... -lm`` (plus -pthread for threaded ones).
 Linking without -ffast-math matters: gcc would add crtfastmath.o, whose constructor turns on
 flush-to-zero for the whole process. The result is moved into place with os.replace, so
 concurrent processes never load a partial file. ``cached_library`` keys a library by a hash
@@ -76,7 +76,7 @@ def cpu_tag() -> str:
 def compile_shared(sources: Sequence[CSource], so_path: Path,
                    link: Sequence[str] = ()) -> Path:
     """Compile ``sources`` (headers beside them) and link the shared library ``so_path``
-    (``link``: extra linker flags, e.g. -fopenmp).
+    (``link``: extra linker flags, e.g. -pthread).
 
     Raises RuntimeError with the compiler's message if a step fails.
     """

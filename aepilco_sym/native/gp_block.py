@@ -5,10 +5,11 @@ hand-written exact reverse mode that CasADi's ``external`` finds as ``adj1_<name
 sizes are prepended as #defines, the library is built once per sizes, flags and CPU into the
 cache (build.py), and loaded. The tests compare it with the pure graph at round-off.
 
-In-process blocks are built with OpenMP: the block's output pairs run on ``block_threads()``
-threads (the environment variable AEPILCO_THREADS, else every CPU this process may use;
-``set_block_threads`` changes it for every loaded block). The numbers do not depend on the
-thread count. Without an OpenMP-capable compiler the block is built serial.
+In-process blocks are built threaded (-DGP_BLOCK_THREADS -pthread): the block's output pairs
+run on ``block_threads()`` threads (the environment variable AEPILCO_THREADS, else every CPU
+this process may use; ``set_block_threads`` changes it for every loaded block): the caller
+and a pool of workers that a forked child rebuilds (fork-safe, unlike an OpenMP pool). The
+numbers do not depend on the thread count. If the threaded build fails the block is serial.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from .build import CSource, cached_library, package_source
 #: Generated C (codegen/) uses these as they are: serial, libc and libm only.
 BLOCK_FLAGS = ("-O3", "-ffast-math", "-march=native", "-mprefer-vector-width=512",
                "-funroll-loops")
-OPENMP_FLAG = "-fopenmp"
+THREAD_FLAGS = ("-DGP_BLOCK_THREADS", "-pthread")
 
 _loaded: dict[str, ctypes.CDLL] = {}  # block name -> its library, for set_block_threads
 _threads: int | None = None  # set_block_threads' value; None: from the environment
@@ -82,10 +83,10 @@ def block_source(N: int, D: int, E: int, latent: bool, name: str) -> str:
 
 def _build(base: str, text: str):
     try:
-        return cached_library(base, [CSource(f"{base}.c", text, (*BLOCK_FLAGS, OPENMP_FLAG))],
-                              link=(OPENMP_FLAG,))
+        return cached_library(base, [CSource(f"{base}.c", text, (*BLOCK_FLAGS, *THREAD_FLAGS))],
+                              link=("-pthread",))
     except RuntimeError as err:
-        warnings.warn(f"building the GP block with OpenMP failed; it runs on one thread "
+        warnings.warn(f"building the threaded GP block failed; it runs on one thread "
                       f"({str(err).splitlines()[0]})", RuntimeWarning, stacklevel=3)
         return cached_library(base, [CSource(f"{base}.c", text, BLOCK_FLAGS)])
 
@@ -93,7 +94,7 @@ def _build(base: str, text: str):
 @cache
 def gp_block_compiled(N: int, D: int, E: int, latent: bool) -> ca.Function:
     """The block (inputs X, m, beta, hyp, iB, ldGa, T, ldG[, iK]; outputs M, C, s[, t]) with
-    its exact adjoint, compiled with BLOCK_FLAGS and OpenMP."""
+    its exact adjoint, compiled with BLOCK_FLAGS, threaded."""
     base = block_name(N, D, E, latent)
     so = _build(base, block_source(N, D, E, latent, base))
     lib = ctypes.CDLL(str(so))  # the same loaded library as CasADi's: one thread setting

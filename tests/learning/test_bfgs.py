@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 
 from aepilco_sym.learning import optimize_policy
-from aepilco_sym.learning.bfgs import WolfeSettings, _cubic_min, bfgs_wolfe, line_search
+from aepilco_sym.learning.bfgs import (
+    PRESETS,
+    WolfeSettings,
+    _cubic_min,
+    bfgs_wolfe,
+    line_search,
+    zoom_line_search,
+)
 from aepilco_sym.util.tracker import BestTracker
 
 
@@ -36,16 +43,18 @@ def test_cubic_minimiser_is_exact_for_a_cubic():
     assert np.isnan(_cubic_min(1.0, 0.0, 0.0, 1.0, 0.0, 0.0))
 
 
+@pytest.mark.parametrize("search", [line_search, zoom_line_search])
 @pytest.mark.parametrize("z0", [1e-6, 0.1, 1.0, 50.0])
-def test_line_search_meets_the_wolfe_powell_conditions(z0):
+def test_line_search_meets_the_wolfe_powell_conditions(z0, search):
     fg, _ = quadratic()
     x = np.zeros(6)
     f0, g0 = fg(x)
     s = -g0
     cfg = WolfeSettings(rho=1e-4, sig=0.1)
-    ok, _, x1, f1, g1, n = line_search(fg, x, f0, g0, s, z0, cfg)
+    ok, z1, x1, f1, g1, n = search(fg, x, f0, g0, s, z0, cfg)
     assert ok and n <= cfg.max_evals
     z = (x1 - x) @ s / (s @ s)
+    assert z1 == pytest.approx(z, rel=1e-12)
     assert f1 <= f0 + cfg.rho * z * (g0 @ s)
     assert abs(g1 @ s) <= cfg.sig * abs(g0 @ s)
     # a step of 1e-6 extrapolates by at most ext per evaluation: it needs several
@@ -53,16 +62,19 @@ def test_line_search_meets_the_wolfe_powell_conditions(z0):
         assert n >= np.log(z / z0) / np.log(cfg.ext)
 
 
-def test_bfgs_solves_a_quadratic_in_about_n_line_searches():
+@pytest.mark.parametrize("preset", list(PRESETS))
+def test_bfgs_solves_a_quadratic_in_about_n_line_searches(preset):
     fg, x_star = quadratic(n=6, cond=1e4)
-    x, f, it, status = bfgs_wolfe(fg, np.zeros(6), 40, WolfeSettings(sig=0.1))
+    cfg = WolfeSettings(**{**PRESETS[preset].__dict__, "sig": 0.1})
+    x, f, it, status = bfgs_wolfe(fg, np.zeros(6), 40, cfg)
     assert np.allclose(x, x_star, rtol=1e-6, atol=1e-8)
     assert it <= 15
 
 
-def test_bfgs_minimises_rosenbrock():
+@pytest.mark.parametrize("preset", list(PRESETS))
+def test_bfgs_minimises_rosenbrock(preset):
     tr = BestTracker(rosenbrock)
-    bfgs_wolfe(tr, np.array([-1.2, 1.0]), 100)
+    bfgs_wolfe(tr, np.array([-1.2, 1.0]), 100, PRESETS[preset])
     assert np.allclose(tr.best_x, [1.0, 1.0], atol=1e-5)
     assert tr.best_value == min(tr.history)
 
@@ -79,9 +91,11 @@ def test_the_stall_rule_ends_a_converged_search_early():
 
     full = optimize_policy(Q(), np.ones(6), method="bfgs-wp", max_iter=200)
     early = optimize_policy(Q(), np.ones(6), method="bfgs-wp", max_iter=200, stall=(5, 1e-6))
+    orig = optimize_policy(Q(), np.ones(6), method="bfgs-wp-orig", max_iter=200, stall=(5, 1e-6))
+    assert orig.status == "stalled" and orig.J == pytest.approx(full.J, rel=1e-6)
     assert early.status == "stalled" and early.n_iter < full.n_iter
     assert early.J == pytest.approx(full.J, rel=1e-6)
-    with pytest.raises(ValueError, match="stall rule is a setting of 'bfgs-wp'"):
+    with pytest.raises(ValueError, match="stall rule is a setting of the BFGS searches"):
         optimize_policy(Q(), np.ones(6), method="lbfgsb", stall=(5, 1e-6))
 
 
@@ -99,8 +113,12 @@ def test_the_search_retraces_the_original_package_on_the_shared_instance():
     theta0 = obj.rbf_params(d["centres"], d["targets"], d["log_lengthscales"])
     assert obj.value(theta0) == pytest.approx(float(d["J0"]), rel=1e-10)
     trace = []
-    bfgs_wolfe(BestTracker(obj.value_and_grad), theta0, 10,
+    bfgs_wolfe(BestTracker(obj.value_and_grad), theta0, 10, PRESETS["bfgs-wp-orig"],
                stop=lambda it, f: trace.append(f) or False)
+    zoom = []  # the default preset's line search and step rule part from it at once
+    bfgs_wolfe(BestTracker(obj.value_and_grad), theta0, 4, PRESETS["bfgs-wp"],
+               stop=lambda it, f: zoom.append(f) or False)
+    assert np.max(np.abs(np.array(zoom) / d["reference_J_trace"][1:5] - 1)) > 1e-4
     assert len(trace) == 10  # every line search met the Wolfe-Powell conditions
     np.testing.assert_allclose(trace, d["reference_J_trace"][1:11], rtol=1e-5)
 

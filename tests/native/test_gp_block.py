@@ -136,6 +136,34 @@ def test_block_numbers_do_not_depend_on_threads(latent):
             assert np.array_equal(a, b)
 
 
+def _eval_in_child(vals, w, queue):
+    queue.put(_eval("compiled", vals, True, w)[0])
+
+
+def test_a_process_forked_after_threaded_calls_can_use_the_block():
+    """A child forked after threaded evaluations (what multiprocessing does by default on
+    Linux) rebuilds the block's worker pool and runs it, instead of hanging (OpenMP did)."""
+    import multiprocessing as mp
+
+    vals, rng = _problem(5, 37, 4, 3)
+    w = rng.standard_normal(3 + 9 + 12)
+    set_block_threads(2)
+    try:
+        v0 = _eval("compiled", vals, True, w)[0]
+        ctx = mp.get_context("fork")
+        queue = ctx.Queue()
+        child = ctx.Process(target=_eval_in_child, args=(vals, w, queue))
+        child.start()
+        child.join(timeout=60)
+        alive = child.is_alive()
+        if alive:
+            child.kill()
+        assert not alive, "the forked child hung in the block"
+        assert np.array_equal(queue.get(timeout=5), v0)
+    finally:
+        set_block_threads(None)
+
+
 def test_block_threads_setting_refuses_bad_values(monkeypatch):
     from aepilco_sym.native import block_threads
 

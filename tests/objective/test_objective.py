@@ -167,7 +167,7 @@ class _CliffObjective:
         return float(r.sum()), d / r
 
 
-@pytest.mark.parametrize("method", ["lbfgsb", "bfgs-wp"])
+@pytest.mark.parametrize("method", ["lbfgsb", "bfgs-wp", "bfgs-wp-orig"])
 def test_a_non_finite_probe_makes_the_line_search_back_off_not_stop(method):
     res = optimize_policy(_CliffObjective(), np.full(2, -20.0), method=method, max_iter=100)
     assert res.n_failed >= 1  # the cliff was probed ...

@@ -1,0 +1,103 @@
+"""GP training time and quality: the fixed iteration budget against the progress rule.
+
+Usage:  python bench/bench_gp_training.py [--system pendubot] [--n 2400] [--add 60]
+                                          [--rules 10:1e-4 5:1e-3] [--threads 1]
+
+Data: random rollouts of the system (actions uniform in [-u_max, u_max], drawn every step,
+as the learner's first trial), n transitions to train on, ``add`` more for the warm refit and
+600 held-out transitions from other rollouts. For each training rule it prints the wall time,
+L-BFGS-B iterations and the held-out mean log predictive density per output (latent variance
+plus the noise variance; higher is better) of
+
+  cold   a fit from nothing (FITC beyond the system's inducing-input count), and
+  warm   the learner's case: n + add points, started from the hyperparameters and inducing
+         inputs of the fixed rule's cold fit (the previous trial's fit), for every rule.
+
+The first rule is always "fixed" (GPTrainSettings' max_iter = the learner's fitc_max_iter or
+gp_max_iter, no progress rule): today's training. BLAS threads are fixed by --threads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--system", default="pendubot")
+ap.add_argument("--n", type=int, default=2400)
+ap.add_argument("--add", type=int, default=60)
+ap.add_argument("--rules", nargs="*", default=["10:1e-4", "5:1e-3"],
+                help="progress rules WINDOW:RTOL (GPTrainSettings.stop_window/stop_rtol)")
+ap.add_argument("--threads", type=int, default=1)
+ap.add_argument("--seed", type=int, default=0)
+args = ap.parse_args()
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[var] = str(args.threads)
+
+import numpy as np  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+from aepilco_sym.gp import GPTrainSettings  # noqa: E402
+from aepilco_sym.gp.model import fit_gp  # noqa: E402
+from aepilco_sym.gp.predict import predict  # noqa: E402
+from aepilco_sym.learning import LearnerConfig  # noqa: E402
+from aepilco_sym.learning.loop import data_from_rollouts  # noqa: E402
+from aepilco_sym.plant import random_policy, simulate  # noqa: E402
+from aepilco_sym.problems import get_problem  # noqa: E402
+
+
+def random_data(p, n: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    rolls, count = [], 0
+    while count < n:
+        rolls.append(simulate(p, rng.multivariate_normal(p.m0, p.S0), random_policy(p, rng),
+                              p.horizon, rng))
+        count += p.horizon
+    X, Y = data_from_rollouts(p, rolls)
+    return X[:n], Y[:n]
+
+
+def log_density(gp, X, Y) -> np.ndarray:
+    """Mean held-out log N(y | mu, var_latent + sn^2) per output."""
+    mu, var = predict(gp.X, gp.beta, gp.iK, gp.hyp, X)
+    var = var + np.exp(2 * gp.hyp[-1])
+    return np.mean(-0.5 * (np.log(2 * np.pi * var) + (Y - mu) ** 2 / var), axis=0)
+
+
+def main() -> int:
+    threadpool_limits(args.threads)
+    p = get_problem(args.system)
+    rng = np.random.default_rng(args.seed)
+    X, Y = random_data(p, args.n + args.add, rng)
+    Xt, Yt = random_data(p, 600, rng)
+    cfg = LearnerConfig()
+    sparse = args.n > p.n_inducing
+    cap = cfg.fitc_max_iter if sparse else cfg.gp_max_iter
+    rules = [("fixed", None)] + [(r, tuple(r.split(":"))) for r in args.rules]
+    model = f"FITC M = {p.n_inducing}" if sparse else "full GP"
+    print(f"{args.system}: n = {args.n} (+{args.add} warm), {model}, cap {cap} iterations, "
+          f"BLAS threads {args.threads}, 600 held-out points")
+    print(f"{'rule':>9} {'fit':>5} {'seconds':>8}   held-out log density per output")
+    base = None  # the fixed rule's cold fit: every warm refit starts from it (paired)
+    for name, rule in rules:
+        s = GPTrainSettings(max_iter=cap) if rule is None else GPTrainSettings(
+            max_iter=cap, stop_window=int(rule[0]), stop_rtol=float(rule[1]))
+        t = time.perf_counter()
+        cold = fit_gp(X[:args.n], Y[:args.n], seed=args.seed, n_inducing=p.n_inducing,
+                      settings=s)
+        t_cold = time.perf_counter() - t
+        t = time.perf_counter()
+        base = cold if base is None else base
+        warm = fit_gp(X, Y, seed=args.seed + 1, hyp0=base.hyp, n_inducing=p.n_inducing,
+                      settings=s, Xu0=base.X if base.sparse else None)
+        t_warm = time.perf_counter() - t
+        for what, gp, sec in (("cold", cold, t_cold), ("warm", warm, t_warm)):
+            ld = log_density(gp, Xt, Yt)
+            print(f"{name:>9} {what:>5} {sec:8.1f}   " + " ".join(f"{v:8.3f}" for v in ld)
+                  + f"   mean {ld.mean():.3f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
