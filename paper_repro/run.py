@@ -103,10 +103,11 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print, commit: bool = 
         el = time.perf_counter() - t0
         eta = el / i * (len(todo) - i)
         what = ("skipped: another runner has it" if res.get("busy")
+                else f"not run: {res['error']}" if res.get("error")
                 else f"trials to success {res['trials_to_success']}")
         log(f"[{i}/{len(todo)}] {res['out']}: {what} "
             f"| elapsed {el / 60:.1f} min, remaining about {eta / 60:.1f} min")
-        if commit and not res.get("busy"):
+        if commit and not res.get("busy") and not res.get("error"):
             commit_run(Path(res["out"]), log)
 
     # the final policy of each run is evaluated from 100 start states (10 in --quick); a local

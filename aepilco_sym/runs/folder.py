@@ -187,12 +187,13 @@ def open_run(out: Path, problem: Problem, config: LearnerConfig, *, load: bool =
     A process that goes on to run the trials calls this while holding ``run_lock(out)``."""
     out = Path(out)
     check_run(out, problem, config)
+    done = load_trials(out) if load and out.is_dir() else []  # before writing anything
     out.mkdir(parents=True, exist_ok=True)
     payload = {"problem": problem.name, "problem_source": problem_source(problem),
                "problem_settings": problem.settings(), "config": config.to_dict(),
                "versions": versions(), "git_commit": git_commit()}
     atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())
-    return load_trials(out) if load else []
+    return done
 
 
 def save_trial(out: Path, rec: TrialRecord) -> None:
@@ -238,7 +239,13 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                                      for v in (fields["J0"], fields["J"]))
         fields["opt_failed"] = meta.get("opt_failed")  # absent in older run folders
         if arrays:
-            with np.load(Path(out) / f"trial_{k:03d}.npz") as z:
+            npz = Path(out) / f"trial_{k:03d}.npz"
+            if not npz.exists():
+                raise RunFolderError(
+                    f"{out}: trial {k} is in trials.jsonl but {npz.name} is missing, so the "
+                    "run cannot be continued or replayed (a repository keeps only config.json "
+                    "and trials.jsonl); move the folder away to run it again")
+            with np.load(npz) as z:
                 arr = {name: z[name] for name in z.files}
             rolls = [Rollout(*(arr[f"rollout{i}_{f}"] for f in ("x_true", "x_obs", "u",
                                                                   "cost")))

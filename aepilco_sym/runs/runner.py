@@ -38,8 +38,8 @@ def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: 
                                     f"{exc.strerror or exc}") from None
     try:
         with folder.run_lock(out):  # config and trials are written and read under the lock
-            folder.open_run(out, problem, config, load=False)
-            records = _continue(problem, config, out, plots, progress, on_record)
+            records = folder.open_run(out, problem, config)  # refuses before it writes
+            records = _continue(problem, config, out, records, plots, progress, on_record)
             if eval_starts and config.finished(records) and _eval_trial(out) != records[-1].trial:
                 evaluate_run(out, n_starts=eval_starts, problem=problem, plot=plots)
             return records
@@ -49,8 +49,9 @@ def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: 
         raise
 
 
-def _continue(problem, config, out, plots, progress, on_record) -> list[TrialRecord]:
-    records = folder.load_trials(out)  # read under the lock: what is there now
+def _continue(problem, config, out, records, plots, progress, on_record
+              ) -> list[TrialRecord]:
+    """Learn on after ``records`` (read from ``out`` under its lock), saving each trial."""
     for rec in learn(problem, config, history=list(records), progress=progress):
         folder.save_trial(out, rec)
         records.append(rec)
@@ -97,6 +98,8 @@ def run_task(problem_spec: str, config_dict: dict, out: str, plots: bool = False
                              Path(out), plots=plots, eval_starts=eval_starts)
     except folder.RunBusyError:
         return {"out": str(out), "busy": True}  # another runner has it; rerun picks it up
+    except folder.RunFolderError as err:  # e.g. a summary-only folder: the others go on
+        return {"out": str(out), "busy": False, "error": str(err)}
     first, stayed = trials_to_success(recs)
     return {"out": str(out), "trials_done": recs[-1].trial, "trials_to_success": first,
             "stayed_solved": stayed, "busy": False}

@@ -43,6 +43,22 @@ def test_run_folder_and_resume_matches_uninterrupted(tmp_path):
             assert x.J == y.J
 
 
+def test_a_summary_only_folder_is_refused_with_a_clear_error(tmp_path):
+    """A run kept as a repository keeps it (config.json, trials.jsonl, no .npz) can be
+    reported on but not continued: a message says why, and nothing is written."""
+    out = tmp_path / "run"
+    runner.run_to_folder(CARTPOLE, LearnerConfig(trials=1, **FAST), out, plots=False)
+    for f in out.glob("trial_*.npz"):
+        f.unlink()
+    before = {f.name: f.read_bytes() for f in out.iterdir()}
+    assert [r.trial for r in folder.load_trials(out, arrays=False)] == [0, 1]
+    with pytest.raises(folder.RunFolderError, match="trial 0 .* trial_000.npz is missing"):
+        runner.run_to_folder(CARTPOLE, LearnerConfig(trials=2, **FAST), out, plots=False)
+    assert {f.name: f.read_bytes() for f in out.iterdir()} == before
+    res = runner.run_task("cartpole", LearnerConfig(trials=2, **FAST).to_dict(), str(out))
+    assert "trial_000.npz is missing" in res["error"]  # a grid reports it and goes on
+
+
 def test_folder_of_another_run_is_refused_untouched(tmp_path):
     out = tmp_path / "run"
     runner.run_to_folder(CARTPOLE, LearnerConfig(trials=1, **FAST), out, plots=False)
