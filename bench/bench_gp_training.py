@@ -72,25 +72,32 @@ def main() -> int:
     X, Y = random_data(p, args.n + args.add, rng)
     Xt, Yt = random_data(p, 600, rng)
     cfg = LearnerConfig()
+
+    def settings(n: int, rule) -> GPTrainSettings:  # the learner's budget for that model
+        cap = cfg.fitc_max_iter if n > p.n_inducing else cfg.gp_max_iter
+        if rule is None:
+            return GPTrainSettings(max_iter=cap)
+        return GPTrainSettings(max_iter=cap, stop_window=int(rule[0]), stop_rtol=float(rule[1]))
+
     sparse = args.n > p.n_inducing
-    cap = cfg.fitc_max_iter if sparse else cfg.gp_max_iter
     rules = [("fixed", None)] + [(r, tuple(r.split(":"))) for r in args.rules]
     model = f"FITC M = {p.n_inducing}" if sparse else "full GP"
-    print(f"{args.system}: n = {args.n} (+{args.add} warm), {model}, cap {cap} iterations, "
+    warm_model = "FITC" if args.n + args.add > p.n_inducing else "full GP"
+    print(f"{args.system}: n = {args.n} ({model}; warm: {args.n + args.add}, {warm_model}), "
+          f"caps {cfg.gp_max_iter} (full) / {cfg.fitc_max_iter} (FITC) iterations, "
           f"BLAS threads {args.threads}, 600 held-out points")
     print(f"{'rule':>9} {'fit':>5} {'seconds':>8}   held-out log density per output")
     base = None  # the fixed rule's cold fit: every warm refit starts from it (paired)
     for name, rule in rules:
-        s = GPTrainSettings(max_iter=cap) if rule is None else GPTrainSettings(
-            max_iter=cap, stop_window=int(rule[0]), stop_rtol=float(rule[1]))
         t = time.perf_counter()
         cold = fit_gp(X[:args.n], Y[:args.n], seed=args.seed, n_inducing=p.n_inducing,
-                      settings=s)
+                      settings=settings(args.n, rule))
         t_cold = time.perf_counter() - t
         t = time.perf_counter()
         base = cold if base is None else base
         warm = fit_gp(X, Y, seed=args.seed + 1, hyp0=base.hyp, n_inducing=p.n_inducing,
-                      settings=s, Xu0=base.X if base.sparse else None)
+                      settings=settings(args.n + args.add, rule),
+                      Xu0=base.X if base.sparse else None)
         t_warm = time.perf_counter() - t
         for what, gp, sec in (("cold", cold, t_cold), ("warm", warm, t_warm)):
             ld = log_density(gp, Xt, Yt)

@@ -5,7 +5,7 @@ hand-written exact reverse mode that CasADi's ``external`` finds as ``adj1_<name
 sizes are prepended as #defines, the library is built once per sizes, flags and CPU into the
 cache (build.py), and loaded. The tests compare it with the pure graph at round-off.
 
-In-process blocks are built threaded (-DGP_BLOCK_THREADS -pthread): the block's output pairs
+In-process blocks are built threaded (with c/gp_pool.c, -pthread): the block's output pairs
 run on ``block_threads()`` threads (the environment variable AEPILCO_THREADS, else every CPU
 this process may use; ``set_block_threads`` changes it for every loaded block): the caller
 and a pool of workers that a forked child rebuilds (fork-safe, unlike an OpenMP pool). The
@@ -28,7 +28,6 @@ from .build import CSource, cached_library, package_source
 #: Generated C (codegen/) uses these as they are: serial, libc and libm only.
 BLOCK_FLAGS = ("-O3", "-ffast-math", "-march=native", "-mprefer-vector-width=512",
                "-funroll-loops")
-THREAD_FLAGS = ("-DGP_BLOCK_THREADS", "-pthread")
 
 _loaded: dict[str, ctypes.CDLL] = {}  # block name -> its library, for set_block_threads
 _threads: int | None = None  # set_block_threads' value; None: from the environment
@@ -74,20 +73,27 @@ def block_name(N: int, D: int, E: int, latent: bool) -> str:
     return f"gpblock_N{N}_D{D}_E{E}_L{int(latent)}"
 
 
-def block_source(N: int, D: int, E: int, latent: bool, name: str) -> str:
-    """C source of the block and its adjoint for fixed sizes, exporting ``name``."""
+def block_source(N: int, D: int, E: int, latent: bool, name: str,
+                 threaded: bool = False) -> str:
+    """C source of the block and its adjoint for fixed sizes, exporting ``name``; with
+    ``threaded`` the thread pool (c/gp_pool.c) too, which needs -pthread."""
     head = (f"#define N_ {N}\n#define D_ {D}\n#define E_ {E}\n#define LAT_ {int(latent)}\n"
             f"#define NAME {name}\n")
-    return head + package_source("gp_block.c")
+    if not threaded:
+        return head + package_source("gp_block.c")
+    return ("#define GP_BLOCK_THREADS\n" + head + package_source("gp_block.c")
+            + package_source("gp_pool.c"))
 
 
-def _build(base: str, text: str):
+def _build(base: str, N: int, D: int, E: int, latent: bool):
     try:
-        return cached_library(base, [CSource(f"{base}.c", text, (*BLOCK_FLAGS, *THREAD_FLAGS))],
+        text = block_source(N, D, E, latent, base, threaded=True)
+        return cached_library(base, [CSource(f"{base}.c", text, (*BLOCK_FLAGS, "-pthread"))],
                               link=("-pthread",))
     except RuntimeError as err:
         warnings.warn(f"building the threaded GP block failed; it runs on one thread "
                       f"({str(err).splitlines()[0]})", RuntimeWarning, stacklevel=3)
+        text = block_source(N, D, E, latent, base)
         return cached_library(base, [CSource(f"{base}.c", text, BLOCK_FLAGS)])
 
 
@@ -96,7 +102,7 @@ def gp_block_compiled(N: int, D: int, E: int, latent: bool) -> ca.Function:
     """The block (inputs X, m, beta, hyp, iB, ldGa, T, ldG[, iK]; outputs M, C, s[, t]) with
     its exact adjoint, compiled with BLOCK_FLAGS, threaded."""
     base = block_name(N, D, E, latent)
-    so = _build(base, block_source(N, D, E, latent, base))
+    so = _build(base, N, D, E, latent)
     lib = ctypes.CDLL(str(so))  # the same loaded library as CasADi's: one thread setting
     getattr(lib, f"{base}_set_threads").argtypes = [ctypes.c_int]
     _loaded[base] = lib

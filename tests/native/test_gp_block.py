@@ -176,6 +176,18 @@ def test_block_threads_setting_refuses_bad_values(monkeypatch):
     assert block_threads() == 3
 
 
+def test_threaded_block_source_compiles_cleanly(tmp_path):
+    """The block with its thread pool (c/gp_pool.c appended), as built in-process."""
+    from aepilco_sym.native.gp_block import block_source
+
+    src = tmp_path / "blk.c"
+    src.write_text(block_source(5, 2, 3, True, "blk", threaded=True))
+    proc = subprocess.run([compiler(), "-std=c99", "-Wall", "-Werror", "-fsyntax-only",
+                           "-pthread", str(src)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "#include <pthread.h>" not in block_source(5, 2, 3, True, "blk")  # codegen's
+
+
 def test_loading_compiled_blocks_keeps_denormals():
     """Loading a block must not switch the process to flush-to-zero (crtfastmath.o)."""
     gp_block_compiled(7, 2, 2, True)

@@ -18,11 +18,12 @@
    symmetrises iK exactly), so the iK adjoint is that of the upper-triangle reading: 2 t_bar Q_ij
    above the diagonal, t_bar Q_ii on it, 0 below. Everything else equals the graph to round-off.
 
-   Threads: the P output pairs are independent N x N sweeps. Compiled with -DGP_BLOCK_THREADS
-   -pthread they run on NAME_set_threads(n) threads: the caller and a pool of workers that a
-   forked child rebuilds (OpenMP's pool instead hangs a child forked after it ran). Each pair writes its results and its share of the shared
+   Threads: the P output pairs are independent N x N sweeps. With c/gp_pool.c appended (and
+   GP_BLOCK_THREADS defined, -pthread) they run on NAME_set_threads(n) threads: the caller and
+   a pool of workers that a forked child rebuilds (OpenMP's pool hangs a child forked after it
+   ran). Without it the block is serial and needs only libc and libm. Each pair writes its results and its share of the shared
    adjoints into its own buffer (pair_t), and the shares are summed in pair order afterwards,
-   so the numbers do not depend on the thread count. Without GP_BLOCK_THREADS it is serial.
+   so the numbers do not depend on the thread count.
 
    Sizes and the exported name are macros that aepilco_sym prepends (native/gp_block.py):
    N_ points, D_ input dimension, E_ outputs, LAT_ (1: latent GP, iK is an input; 0: the
@@ -293,90 +294,10 @@ static void* take_pairs(void* arg) {
   return 0;
 }
 
-#ifdef GP_BLOCK_THREADS
-#include <pthread.h>
-/* A small pool of worker threads, kept between calls (starting threads per call cost ~20% of
-   a J + gradient evaluation). Waiting spins a little before it sleeps: the block is called
-   twice per horizon step, and waking a sleeping thread takes longer than the gap between
-   calls. A forked child has none of the workers: pthread_atfork resets the pool there, and
-   the child starts its own on its first threaded call. */
-#define MAX_THREADS 64
-#define SPINS 20000
-#if defined(__x86_64__) || defined(__i386__)
-#define PAUSE() __builtin_ia32_pause()
-#else
-#define PAUSE() ((void)0)
-#endif
-static pthread_mutex_t pool_mu = PTHREAD_MUTEX_INITIALIZER;
-static pthread_cond_t pool_go = PTHREAD_COND_INITIALIZER, pool_done = PTHREAD_COND_INITIALIZER;
-static int pool_size, pool_active, pool_atfork, pool_busy;  /* pool_busy: atomic */
-static unsigned long pool_gen;  /* atomic; bumped for every job */
-static job_t* pool_job;
-
-typedef struct { int id; unsigned long gen; } worker_t;
-static worker_t pool_ids[MAX_THREADS];
-
-static void* pool_worker(void* arg) {
-  const int id = ((worker_t*)arg)->id;
-  unsigned long seen = ((worker_t*)arg)->gen, g;
-  for (;;) {
-    for (int i = 0; (g = __atomic_load_n(&pool_gen, __ATOMIC_ACQUIRE)) == seen && i < SPINS;
-         ++i)
-      PAUSE();
-    if (g == seen) {
-      pthread_mutex_lock(&pool_mu);
-      while ((g = __atomic_load_n(&pool_gen, __ATOMIC_ACQUIRE)) == seen)
-        pthread_cond_wait(&pool_go, &pool_mu);
-      pthread_mutex_unlock(&pool_mu);
-    }
-    seen = g;
-    if (id < pool_active) take_pairs(pool_job);
-    if (__atomic_sub_fetch(&pool_busy, 1, __ATOMIC_ACQ_REL) == 0) {
-      pthread_mutex_lock(&pool_mu);
-      pthread_cond_signal(&pool_done);
-      pthread_mutex_unlock(&pool_mu);
-    }
-  }
-  return 0;
-}
-
-static void pool_after_fork(void) {  /* in the child: only the forking thread exists */
-  pthread_mutex_init(&pool_mu, 0);
-  pthread_cond_init(&pool_go, 0);
-  pthread_cond_init(&pool_done, 0);
-  pool_size = pool_busy = 0;
-}
-
-static void run_pairs(job_t* j) {
-  int want = (n_threads < P_ ? n_threads : P_) - 1;  /* workers besides the caller */
-  if (want > MAX_THREADS) want = MAX_THREADS;
-  if (want <= 0) {
-    take_pairs(j);
-    return;
-  }
-  pthread_mutex_lock(&pool_mu);
-  if (!pool_atfork) pool_atfork = pthread_atfork(0, 0, pool_after_fork) == 0;
-  while (pool_size < want) {  /* a worker that cannot start leaves its pairs to the others */
-    pthread_t t;
-    pool_ids[pool_size] = (worker_t){pool_size, pool_gen};
-    if (pthread_create(&t, 0, pool_worker, pool_ids + pool_size) != 0) break;
-    pthread_detach(t);
-    ++pool_size;
-  }
-  pool_job = j;
-  pool_active = want;
-  __atomic_store_n(&pool_busy, pool_size, __ATOMIC_RELAXED);
-  __atomic_add_fetch(&pool_gen, 1, __ATOMIC_RELEASE);  /* publishes job, active, busy */
-  pthread_cond_broadcast(&pool_go);
-  pthread_mutex_unlock(&pool_mu);
-  take_pairs(j);
-  for (int i = 0; __atomic_load_n(&pool_busy, __ATOMIC_ACQUIRE) > 0 && i < SPINS; ++i) PAUSE();
-  pthread_mutex_lock(&pool_mu);
-  while (__atomic_load_n(&pool_busy, __ATOMIC_ACQUIRE) > 0)
-    pthread_cond_wait(&pool_done, &pool_mu);
-  pthread_mutex_unlock(&pool_mu);
-}
-#else
+/* run_pairs: the caller alone here; c/gp_pool.c (appended to in-process builds, which define
+   GP_BLOCK_THREADS) defines it with a thread pool */
+static void run_pairs(job_t* j);
+#ifndef GP_BLOCK_THREADS
 static void run_pairs(job_t* j) { take_pairs(j); }
 #endif
 
