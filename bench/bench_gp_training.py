@@ -23,6 +23,7 @@ import argparse
 import os
 import sys
 import time
+from pathlib import Path
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--system", default="pendubot")
@@ -35,27 +36,17 @@ ap.add_argument("--seed", type=int, default=0)
 args = ap.parse_args()
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[var] = str(args.threads)
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # rollout_data
 
 import numpy as np  # noqa: E402
+from rollout_data import random_data  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 from aepilco_sym.gp import GPTrainSettings  # noqa: E402
 from aepilco_sym.gp.model import fit_gp  # noqa: E402
 from aepilco_sym.gp.predict import predict  # noqa: E402
 from aepilco_sym.learning import LearnerConfig  # noqa: E402
-from aepilco_sym.learning.loop import data_from_rollouts  # noqa: E402
-from aepilco_sym.plant import random_policy, simulate  # noqa: E402
 from aepilco_sym.problems import get_problem  # noqa: E402
-
-
-def random_data(p, n: int, rng) -> tuple[np.ndarray, np.ndarray]:
-    rolls, count = [], 0
-    while count < n:
-        rolls.append(simulate(p, rng.multivariate_normal(p.m0, p.S0), random_policy(p, rng),
-                              p.horizon, rng))
-        count += p.horizon
-    X, Y = data_from_rollouts(p, rolls)
-    return X[:n], Y[:n]
 
 
 def log_density(gp, X, Y) -> np.ndarray:
