@@ -53,14 +53,7 @@ from aepilco_sym.plant import simulate  # noqa: E402
 from aepilco_sym.policy import actions  # noqa: E402
 from aepilco_sym.problems import get_problem  # noqa: E402
 
-
-def best_of(fn, k: int = 5) -> float:
-    best = float("inf")
-    for _ in range(k):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+from timing import best_time  # noqa: E402
 
 
 def one(system: str) -> str:
@@ -85,11 +78,11 @@ def one(system: str) -> str:
     t_gp = time.perf_counter() - t
     obj = ae.make_objective(p, None, None, gp=gp)
     theta0 = obj.initial_params()
-    t_jg = best_of(lambda: obj.value_and_grad(theta0))
+    t_jg = best_time(lambda: obj.value_and_grad(theta0), 5)
     E, M = gp.E, gp.N
     buf = np.random.default_rng(1).standard_normal(E * (E + 1) // 2 * M * M)
-    with threadpool_limits(1):
-        floor = obj.H * best_of(lambda: np.exp(buf, out=buf.copy()))
+    out = np.empty_like(buf)
+    floor = obj.H * best_time(lambda: np.exp(buf, out=out), 5)
     searches = []
     theta = theta0
     for b in args.budgets:

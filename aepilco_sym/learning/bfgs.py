@@ -145,8 +145,9 @@ def line_search(fg, x, f0, g0, s, z, cfg: WolfeSettings):
 class _Search:
     """One line search's evaluations: the budget, the Wolfe tests and the best point."""
 
-    def __init__(self, fg, x, f0, d0, s, cfg: WolfeSettings):
-        self.fg, self.x, self.f0, self.d0, self.s, self.cfg = fg, x, f0, d0, s, cfg
+    def __init__(self, fg, x, f0, g0, d0, s, cfg: WolfeSettings):
+        self.fg, self.x, self.f0, self.g0, self.d0, self.s = fg, x, f0, g0, d0, s
+        self.cfg = cfg
         self.n = 0
         self.best = None  # (z, x, f, g) of the lowest value seen
 
@@ -177,8 +178,7 @@ def zoom_line_search(fg, x, f0, g0, s, z, cfg: WolfeSettings):
     x_new; otherwise x_new is the best point evaluated (or x if none was lower).
     """
     d0 = _dot(g0, s)
-    ls = _Search(fg, x, f0, d0, s, cfg)
-    ls.g0 = g0
+    ls = _Search(fg, x, f0, g0, d0, s, cfg)
     prev = (0.0, f0, d0)
     while ls.left():
         pt, xz, gz = ls(z)
@@ -217,6 +217,7 @@ def _zoom(ls: _Search, lo, hi):
 
 
 def _done(ls: _Search, x1, f1, g1):
+    # z from the step actually taken, as this search always measured it (bit for bit)
     z = float(np.linalg.norm(x1 - ls.x) / np.linalg.norm(ls.s))
     return True, z, x1, f1, g1, ls.n
 
@@ -226,7 +227,6 @@ def _failed(ls: _Search, x, f0, g0):
         zb, xb, fb, gb = ls.best
         return False, zb, xb, fb, gb, ls.n
     return False, 0.0, x, f0, g0, ls.n
-
 
 
 def bfgs_wolfe(fg, x0, max_iter: int, cfg: WolfeSettings | None = None, stop=None):

@@ -180,14 +180,13 @@ def check_run(out: Path, problem: Problem, config: LearnerConfig) -> None:
         raise RunFolderError(f"--out {out} is not empty and holds no aepilco run")
 
 
-def open_run(out: Path, problem: Problem, config: LearnerConfig, *, load: bool = True
-             ) -> list[TrialRecord]:
+def open_run(out: Path, problem: Problem, config: LearnerConfig) -> list[TrialRecord]:
     """Prepare ``out`` for this run (check_run, then create it and write config.json);
-    return the trials already finished there (an empty list when ``load`` is False).
+    return the trials already finished there, read before anything is written.
     A process that goes on to run the trials calls this while holding ``run_lock(out)``."""
     out = Path(out)
     check_run(out, problem, config)
-    done = load_trials(out) if load and out.is_dir() else []  # before writing anything
+    done = load_trials(out) if out.is_dir() else []
     out.mkdir(parents=True, exist_ok=True)
     payload = {"problem": problem.name, "problem_source": problem_source(problem),
                "problem_settings": problem.settings(), "config": config.to_dict(),
