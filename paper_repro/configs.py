@@ -69,7 +69,13 @@ METHODS = {
     "aepilco-decay-literal": ("aepilco", "decay", True),
 }
 
-VARIANTS = ("paper", "reference")
+#: paper: the paper's line-search budgets; reference: the original package's 150;
+#: paper-gpstop: the paper's budgets with GP training's progress rule (GP_STOP), the
+#: speed issue's candidate, compared on paired seeds against `paper` before it is adopted.
+VARIANTS = ("paper", "reference", "paper-gpstop")
+#: (window, relative tolerance) of GP training's progress rule in variant paper-gpstop
+#: (bench/results/gp-training: 10.8x faster warm FITC refits at N = 2400 on the pendubot).
+GP_STOP = (5, 1e-3)
 
 #: paper 4.3 / Fig. 3: the fixed alphas compared per system (besides 0 = PILCO)
 FIG3_ALPHAS = {"cartpole": (0.1, 0.2, 0.3, 0.4), "pendubot": (0.002, 0.004, 0.005, 0.006),
@@ -129,9 +135,11 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
         trials, centres, iters = 2, 10, 3
     # the search by name, so the reproduction does not follow a later change of the
     # learner's default: "bfgs-wp", the one every committed grid ran with
+    gp_stop = GP_STOP if variant == "paper-gpstop" else (None, 1e-3)
     return LearnerConfig(optimizer="bfgs-wp", method=learner_method, alpha=alpha,
                          alpha_decay=decay, literal_sign=literal, trials=trials, seed=seed,
                          max_iter=iters,
                          n_centres=centres, fitc_max_iter=10 if quick else 100,
                          gp_max_iter=30 if quick else 300,
+                         gp_stop_window=gp_stop[0], gp_stop_rtol=gp_stop[1],
                          stop_after_success=None if quick else s.stop_after_success)

@@ -27,7 +27,7 @@ RESUMABLE = ("trials", "stop_after_success")
 #: Options that are LearnerConfig fields of the same name (defaults: LearnerConfig's).
 SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "trials", "seed",
             "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
-            "n_centres", "backend", "c_objective")
+            "n_centres", "backend", "c_objective", "gp_stop_window", "gp_stop_rtol")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME")
 
@@ -63,6 +63,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "less than "
                      "--stall-tol (relative)")
     run.add_argument("--stall-tol", type=finite("--stall-tol"), metavar="TOL",
+                     help="default 1e-3")
+    run.add_argument("--gp-stop-window", type=int_at_least("--gp-stop-window"), metavar="W",
+                     help="GP training: end a fit once W L-BFGS-B iterations lowered its "
+                     "objective by less than --gp-stop-rtol (relative); default: run every "
+                     "iteration (300 full GP, 100 FITC)")
+    run.add_argument("--gp-stop-rtol", type=finite("--gp-stop-rtol"), metavar="TOL",
                      help="default 1e-3")
     run.add_argument("--policy", choices=POLICY_KINDS, help="default rbf")
     run.add_argument("--n-centres", type=int_at_least("--n-centres"), default=None)

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from ..gp.settings import GPTrainSettings
 from ..objective.numeric import RUNTIME_BACKENDS
 from ..policy.make import POLICY_KINDS
 from ..util.validate import finite_scalar, integer
@@ -89,6 +90,13 @@ class LearnerConfig:
     """GP hyperparameter optimiser iterations (full GP)."""
     fitc_max_iter: int = 100
     """Iterations of the joint FITC optimisation (inducing inputs + hyperparameters)."""
+    gp_stop_window: int | None = None
+    """GP training's progress rule (full GP and FITC): end a fit once this many L-BFGS-B
+    iterations lowered its objective by less than ``gp_stop_rtol`` relative, so a warm refit
+    that has little left to gain stops early; None = always run ``gp_max_iter`` /
+    ``fitc_max_iter`` iterations (GPTrainSettings.stop_window)."""
+    gp_stop_rtol: float = 1e-3
+    """Relative decrease over ``gp_stop_window`` iterations that counts as progress."""
     success_threshold: float = 0.1
     success_hold: int = 10
     stop_after_success: int | None = None
@@ -127,11 +135,21 @@ class LearnerConfig:
             raise ValueError(f"stall_tol must be >= 0, got {self.stall_tol}")
         if self.stop_after_success is not None:
             integer(self.stop_after_success, "stop_after_success", 0)
+        if self.gp_stop_window is not None:
+            integer(self.gp_stop_window, "gp_stop_window")
+        if not finite_scalar(self.gp_stop_rtol, "gp_stop_rtol") >= 0:
+            raise ValueError(f"gp_stop_rtol must be >= 0, got {self.gp_stop_rtol}")
         SuccessRule(self.success_threshold, self.success_hold)
 
     def stall(self) -> tuple[int, float] | None:
         """The search's progress rule for optimize_policy, or None."""
         return None if self.stall_window is None else (self.stall_window, self.stall_tol)
+
+    def gp_settings(self, sparse: bool) -> GPTrainSettings:
+        """GP training settings of a trial: the iteration cap of the model kind (full or
+        FITC) and the progress rule."""
+        return GPTrainSettings(max_iter=self.fitc_max_iter if sparse else self.gp_max_iter,
+                               stop_window=self.gp_stop_window, stop_rtol=self.gp_stop_rtol)
 
     def success_rule(self) -> SuccessRule:
         return SuccessRule(self.success_threshold, self.success_hold)

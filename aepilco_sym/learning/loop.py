@@ -18,7 +18,6 @@ import numpy as np
 
 from ..codegen.compiled import CompiledObjective
 from ..gp.model import fit_gp
-from ..gp.settings import GPTrainSettings
 from ..objective.numeric import make_objective
 from ..plant import Rollout, random_policy, simulate
 from ..policy.make import actions, make_policy
@@ -73,8 +72,6 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
     rollouts = [r for rec in history for r in rec.rollouts]
     last = history[-1]
     theta, hyp, Xu = last.theta, last.hyp, last.Xu
-    gp_settings = GPTrainSettings(max_iter=config.gp_max_iter)
-    fitc_settings = GPTrainSettings(max_iter=config.fitc_max_iter)
     for k in range(last.trial + 1, config.trials + 1):
         if config.finished(history):
             return
@@ -83,7 +80,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         t = time.perf_counter()
         sparse = len(X) > p.n_inducing
         gp = fit_gp(X, Y, seed=config.seed + k, hyp0=hyp, n_inducing=p.n_inducing,
-                    settings=fitc_settings if sparse else gp_settings,
+                    settings=config.gp_settings(sparse),
                     Xu0=Xu if (sparse and Xu is not None) else None)
         t_gp = time.perf_counter() - t
         alpha = config.alpha_at(k, p.default_alpha)

@@ -9,6 +9,7 @@ from types import SimpleNamespace as R
 import numpy as np
 import pytest
 
+from aepilco_sym.gp import GPTrainSettings
 from aepilco_sym.learning import LearnerConfig, SuccessRule, learn, trials_to_success
 from aepilco_sym.problems import CARTPOLE
 
@@ -33,9 +34,30 @@ def test_alpha_schedule_and_config_checks():
                 {"optimizer": "sgd"}, {"method": "ppo"}, {"seed": -1}, {"seed": 1.5},
                 {"policy": "mlp"}, {"backend": "gpu"}, {"method": "pilco", "alpha": 0.2},
                 {"policy": "linear", "n_centres": 5}, {"optimizer": "lbfgsb", "stall_window": 10},
-                {"optimizer": "bfgs-wp", "stall_window": 10, "stall_tol": -1.0}):
+                {"optimizer": "bfgs-wp", "stall_window": 10, "stall_tol": -1.0},
+                {"gp_stop_window": 0}, {"gp_stop_rtol": -1e-3}, {"gp_stop_rtol": math.nan}):
         with pytest.raises(ValueError):
             LearnerConfig(**bad)
+
+
+def test_the_loop_trains_the_gp_with_the_configured_progress_rule(monkeypatch):
+    import aepilco_sym.learning.loop as loop
+
+    seen = []
+    real = loop.fit_gp
+
+    def spy(X, Y, **kw):
+        seen.append(kw["settings"])
+        return real(X, Y, **kw)
+
+    monkeypatch.setattr(loop, "fit_gp", spy)
+    cfg = LearnerConfig(trials=1, max_iter=2, n_centres=5, gp_max_iter=40,
+                        gp_stop_window=4, gp_stop_rtol=2e-3)
+    list(learn(CARTPOLE, cfg))
+    assert seen == [GPTrainSettings(max_iter=40, stop_window=4, stop_rtol=2e-3)]
+    assert cfg.gp_settings(sparse=True) == GPTrainSettings(max_iter=100, stop_window=4,
+                                                           stop_rtol=2e-3)
+    assert LearnerConfig().gp_settings(sparse=False).progress() is None  # default: no rule
 
 
 def test_aepilco_without_a_weight_is_a_clear_error():
