@@ -39,16 +39,21 @@ BACKENDS = ("graph", "compiled")
 POLICY_JITTER = 1e-6
 
 
-def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, backend: str = "graph"):
+def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, backend: str = "graph",
+                    epistemic: bool = False):
     """Symbolic moments (MX). m (D,), S (D,D), X (N,D), beta (N,E), hyp (D+2,E), iK (N, N*E).
 
     iK = [iK_1, ..., iK_E] side by side gives the latent-GP covariance (gp0); iK = None gives the
     covariance of the posterior mean function plus POLICY_JITTER (gp2, the RBF policy).
     ``backend`` is one of BACKENDS (see the module docstring). Returns M (E,), S_y (E,E),
-    C (D,E).
+    C (D,E); with ``epistemic`` (latent GP only) also V (E,), the expected posterior variance
+    of each latent function, V_a = E_x[var f_a(x)] = sf_a^2 - tr(iK_a Q_aa): the model's own
+    uncertainty at the input distribution, the part of S_aa the data could remove.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if epistemic and iK is None:
+        raise ValueError("the expected posterior variance needs the latent GP (iK)")
     N, D = X.shape
     E = beta.shape[1]
     if backend == "compiled":
@@ -58,6 +63,8 @@ def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, backend: str = "graph"):
         outs = block(X, m, beta, hyp, iB, ldGa, T, ldG, *([iK] if latent else []))
         M, C, s = outs[:3]
         Sy = _block_assemble(E, latent)(M, s, *([outs[3], hyp[D, :].T] if latent else []))
+        if epistemic:
+            return M, Sy, C, ca.exp(2 * hyp[D, :].T) - outs[3]
         return M, Sy, C
     onesN = ca.DM.ones(N, 1)
     invD = spd_inv_logdet(D)
@@ -81,6 +88,7 @@ def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, backend: str = "graph"):
     C = ca.horzcat(*C)
 
     Sy = [[None] * E for _ in range(E)]
+    V = [None] * E
     for a in range(E):
         for b in range(a, E):
             p = iell2[a] + iell2[b]
@@ -93,7 +101,8 @@ def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, backend: str = "graph"):
             args = [Aa, zeta[b], ua, vb, beta[:, a], beta[:, b]]
             if a == b and iK is not None:
                 s, tr = qkernel_graph(N, D, True)(*args, iK[:, a * N:(a + 1) * N])
-                Sy[a][a] = s - M[a] ** 2 + ca.exp(lsf2[a]) - tr
+                V[a] = ca.exp(lsf2[a]) - tr
+                Sy[a][a] = s - M[a] ** 2 + ca.exp(lsf2[a]) - tr  # this order: same round-off
             else:
                 s = qkernel_graph(N, D, False)(*args)
                 Sy[a][b] = s - M[a] * M[b]
@@ -101,6 +110,8 @@ def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, backend: str = "graph"):
                     Sy[a][a] += POLICY_JITTER
             Sy[b][a] = Sy[a][b]
     Sy = ca.vertcat(*[ca.horzcat(*row) for row in Sy])
+    if epistemic:
+        return M, Sy, C, ca.vertcat(*V)
     return M, Sy, C
 
 

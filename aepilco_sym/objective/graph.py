@@ -18,7 +18,7 @@ from functools import lru_cache
 import casadi as ca
 
 from .propagate import gp_data_symbols, step_function
-from .terms import exploration_term, stage_function
+from .terms import EXPLORATION_MODES, exploration_term, info_gain_function, stage_function
 
 HORIZON_MODES = ("inline", "call")
 INPUT_NAMES = ("theta", "m0", "S0", "X", "beta", "iK", "hyp", "Cc", "z", "alpha")
@@ -28,7 +28,8 @@ INPUT_NAMES = ("theta", "m0", "S0", "X", "beta", "iK", "hyp", "Cc", "z", "alpha"
 class ObjectiveFunctions:
     """The compiled pieces of one objective: breakdown and value+gradient Functions."""
 
-    breakdown: ca.Function  # inputs INPUT_NAMES -> J, Ec (H,), Vc (H,), logdet (H,), M, Sigma
+    breakdown: ca.Function  # inputs INPUT_NAMES -> J, Ec (H,), Vc (H,), logdet (H,), M, Sigma,
+    # info (H,)
     value_grad: ca.Function  # inputs INPUT_NAMES -> J, dJ/dtheta (n_params,)
     H: int
     n_params: int
@@ -36,10 +37,12 @@ class ObjectiveFunctions:
 
 @lru_cache(maxsize=8)  # data are inputs: trials with the same shapes reuse the graph
 def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
-                    horizon_mode: str = "inline", literal_sign: bool = False
-                    ) -> ObjectiveFunctions:
+                    horizon_mode: str = "inline", literal_sign: bool = False,
+                    exploration: str = "paper") -> ObjectiveFunctions:
     """Build J for ``problem`` with ``policy`` and N GP points (or inducing inputs).
 
+    ``exploration``: the term alpha weights (terms.EXPLORATION_MODES); every mode's breakdown
+    gives both ln|Sigma_t| and the information gain I_t per step.
     ``backend``: 'graph' or 'compiled' (blocks/gp_moments.py).
     ``horizon_mode``: 'inline' inlines the H step calls into one graph (cheapest gradient,
     more memory); 'call' keeps them as call nodes of one ``propagate_step`` Function.
@@ -47,6 +50,8 @@ def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
     """
     if horizon_mode not in HORIZON_MODES:
         raise ValueError(f"horizon_mode must be one of {HORIZON_MODES}, got {horizon_mode!r}")
+    if exploration not in EXPLORATION_MODES:
+        raise ValueError(f"exploration must be one of {EXPLORATION_MODES}, got {exploration!r}")
     D0, E = problem.n_state, problem.n_state
     theta = ca.MX.sym("theta", policy.n_params)
     m0, S0 = ca.MX.sym("m0", D0), ca.MX.sym("S0", D0, D0)
@@ -55,29 +60,41 @@ def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
     Cc, z = ca.MX.sym("Cc", K, problem.n_aug), ca.MX.sym("z", problem.n_aug)
     alpha = ca.MX.sym("alpha")
 
-    step = step_function(problem, policy, N, backend)
-    stage = stage_function(problem)
     pol = policy.prepare(theta)
     # iK only enters tr(iK Q): stopping its derivative spares the reverse pass H * E slice
     # adjoints of an N x N*E matrix. J is still differentiable in theta, m0, S0, X, beta, hyp.
     gp_used = [gp[0], gp[1], ca.no_grad(gp[2]), gp[3]]
-    m, S = m0, S0
-    Ec, Vc, LD, Ms, Ss = [], [], [], [], []
-    for _ in range(H):
-        args = [m, S, *pol, *gp_used]
-        m, S = step.call(args, horizon_mode == "inline", False)
-        e, v, ld = stage(m, S, Cc, z)
-        Ec.append(e)
-        Vc.append(v)
-        LD.append(ld)
-        Ms.append(m)
-        Ss.append(S)
-    Ec, Vc, LD = ca.vertcat(*Ec), ca.vertcat(*Vc), ca.vertcat(*LD)
-    J = ca.sum1(Ec) + exploration_term(ca.sum1(LD), alpha, literal_sign)
     ins = [theta, m0, S0, *gp, Cc, z, alpha]
-    breakdown = ca.Function("objective_breakdown", ins,
-                            [J, Ec, Vc, LD, ca.horzcat(*Ms), ca.horzcat(*Ss)],
-                            list(INPUT_NAMES), ["J", "Ec", "Vc", "logdet", "M", "Sigma"])
+
+    def horizon(epistemic: bool):
+        """J and the per-step outputs; I_t only where ``epistemic`` (else None)."""
+        step = step_function(problem, policy, N, backend, epistemic)
+        stage = stage_function(problem)
+        info_gain = info_gain_function(E)
+        log_sn = gp[3][problem.n_gp_in + 1, :].T
+        m, S = m0, S0
+        Ec, Vc, LD, Ms, Ss, Info = [], [], [], [], [], []
+        for _ in range(H):
+            out = step.call([m, S, *pol, *gp_used], horizon_mode == "inline", False)
+            m, S = out[:2]
+            e, v, ld = stage(m, S, Cc, z)
+            for lst, x in ((Ec, e), (Vc, v), (LD, ld), (Ms, m), (Ss, S)):
+                lst.append(x)
+            if epistemic:
+                Info.append(info_gain(out[2], log_sn))
+        Ec, Vc, LD = ca.vertcat(*Ec), ca.vertcat(*Vc), ca.vertcat(*LD)
+        Info = ca.vertcat(*Info) if epistemic else None
+        J = ca.sum1(Ec) + exploration_term(exploration, ca.sum1(LD),
+                                           ca.sum1(Info) if epistemic else None, alpha,
+                                           literal_sign=literal_sign, H=H, D0=D0)
+        return J, [Ec, Vc, LD, ca.horzcat(*Ms), ca.horzcat(*Ss), Info]
+
+    # the term's own graph for J and its gradient: the paper's term does not pay for I_t, and
+    # its numbers stay those of the graph without it; the breakdown (once per trial) has both
+    J, _ = horizon(exploration == "info-gain")
+    J_b, parts = horizon(True)
+    breakdown = ca.Function("objective_breakdown", ins, [J_b, *parts], list(INPUT_NAMES),
+                            ["J", "Ec", "Vc", "logdet", "M", "Sigma", "info"])
     value_grad = ca.Function("objective_value_grad", ins, [J, ca.gradient(J, theta)],
                              list(INPUT_NAMES), ["J", "dJ_dtheta"])
     return ObjectiveFunctions(breakdown, value_grad, H, policy.n_params)

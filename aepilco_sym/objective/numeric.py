@@ -6,7 +6,7 @@ at a theta, and the choice of backend for the N-sized work (``resolve_backend``)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -17,6 +17,7 @@ from ..policy.rbf import RBFPolicy
 from ..problems.base import Problem
 from ..util.validate import as_array, finite_scalar, integer
 from .graph import ObjectiveFunctions, build_objective
+from .terms import EXPLORATION_MODES
 
 #: Where the N-sized work of moment matching runs: 'compiled' (the fused C block), 'graph'
 #: (the pure MX graph, the reference) or 'auto' (compiled if a C compiler is on PATH).
@@ -49,6 +50,10 @@ class Objective:
     m0: np.ndarray
     S0: np.ndarray
     literal_sign: bool = False
+    exploration: str = "paper"  # terms.EXPLORATION_MODES
+    #: subtracted from every J: the 'normalised' term's value at its reference policy
+    #: (with_reference), so that term is 0 there; 0 for the other modes
+    J_offset: float = 0.0
     _data: list = field(default_factory=list, repr=False)
 
     def __post_init__(self):
@@ -75,18 +80,38 @@ class Objective:
     def value_and_grad(self, theta) -> tuple[float, np.ndarray]:
         """J (float) and dJ/dtheta (n_params,) at theta (n_params,)."""
         J, g = self.functions.value_grad(self._theta(theta), *self._data)
-        return float(J), np.array(g).ravel()
+        return float(J) - self.J_offset, np.array(g).ravel()
 
     def value(self, theta) -> float:
-        return float(self.functions.breakdown(self._theta(theta), *self._data)[0])
+        return float(self.functions.breakdown(self._theta(theta), *self._data)[0]) - self.J_offset
 
     def breakdown(self, theta) -> dict:
-        """J and per-step E[c_t], Var[c_t], ln|Sigma_t| (H,), M_t (H, D0), Sigma_t (H, D0, D0)."""
-        J, Ec, Vc, LD, M, Sig = self.functions.breakdown(self._theta(theta), *self._data)
+        """J, its two parts (cost = sum_t E[c_t], explore = J - cost) and per step E[c_t],
+        Var[c_t], ln|Sigma_t|, the information gain I_t (H,), M_t (H, D0), Sigma_t (H, D0, D0)."""
+        J, Ec, Vc, LD, M, Sig, info = self.functions.breakdown(self._theta(theta), *self._data)
         D0, H = self.problem.n_state, self.H
         Sig = np.array(Sig).reshape(D0, H, D0).transpose(1, 0, 2)  # blocks side by side
-        return {"J": float(J), "Ec": np.array(Ec).ravel(), "Vc": np.array(Vc).ravel(),
-                "logdet": np.array(LD).ravel(), "M": np.array(M).T, "Sigma": Sig}
+        J, Ec = float(J) - self.J_offset, np.array(Ec).ravel()
+        return {"J": J, "cost": float(Ec.sum()), "explore": J - float(Ec.sum()), "Ec": Ec,
+                "Vc": np.array(Vc).ravel(), "logdet": np.array(LD).ravel(),
+                "info": np.array(info).ravel(), "M": np.array(M).T, "Sigma": Sig}
+
+    def with_alpha(self, alpha: float) -> Objective:
+        """The same objective with exploration weight ``alpha`` (graphs and data shared). The
+        term is linear in alpha, so a reference offset (with_reference) is scaled with it; set
+        a reference after the weight when the old weight was 0."""
+        alpha = finite_scalar(alpha, "alpha")
+        offset = self.J_offset * alpha / self.alpha if self.alpha != 0 else 0.0
+        return replace(self, alpha=alpha, J_offset=offset)
+
+    def with_reference(self, theta) -> Objective:
+        """'normalised' mode: the same objective with its exploration term measured from its
+        value at ``theta`` (the search's start policy), so J(theta) = sum_t E[c_t] there.
+        Other modes are returned unchanged (their terms are the paper's or absolute)."""
+        if self.exploration != "normalised":
+            return self
+        zero = replace(self, J_offset=0.0)
+        return replace(self, J_offset=zero.breakdown(theta)["explore"])
 
     def rbf_params(self, centres, targets, log_lengthscales) -> np.ndarray:
         """Pack centres (nc, P), targets (nc, U), log length-scales (P,) or (P, U) into theta."""
@@ -104,7 +129,7 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
                    n_centres: int | None = None, H: int | None = None,
                    literal_sign: bool = False, backend: str = "auto",
                    horizon_mode: str = "inline", gp: GaussianProcess | None = None,
-                   policy=None) -> Objective:
+                   policy=None, exploration: str = "paper") -> Objective:
     """The objective of ``problem`` on dynamics data X (n, D), Y (n, E).
 
     X rows are GP inputs in the problem's layout (cart pole: [x, xd, thd, sin th, cos th, u]),
@@ -112,7 +137,8 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     GP hyperparameters (no training). alpha weights the exploration term (> 0 rewards entropy;
     ``literal_sign`` uses Eq. 12's printed sign instead). ``gp`` passes a fitted GP directly.
     ``policy`` (policy/) defaults to the problem's RBF policy with ``n_centres`` centres; the
-    start theta is ``policy.initial_params(problem, default_rng(seed))``.
+    start theta is ``policy.initial_params(problem, default_rng(seed))``. ``exploration`` is
+    the term alpha weights (objective.terms: 'paper', 'normalised', 'info-gain').
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem (e.g. aepilco_sym.problems.CARTPOLE), "
@@ -134,7 +160,13 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     elif n_centres is not None:
         raise ValueError("give either policy or n_centres, not both")
     H = prob.horizon if H is None else integer(H, "H")
+    if exploration not in EXPLORATION_MODES:
+        raise ValueError(f"exploration must be one of {EXPLORATION_MODES}, got {exploration!r}")
+    if literal_sign and exploration == "info-gain":
+        raise ValueError("literal_sign is a reading of the paper's term, not of 'info-gain'")
     fns = build_objective(prob, policy, gp.N, int(H), backend=resolve_backend(backend),
-                          horizon_mode=horizon_mode, literal_sign=literal_sign)
+                          horizon_mode=horizon_mode, literal_sign=literal_sign,
+                          exploration=exploration)
     theta0 = policy.initial_params(prob, np.random.default_rng(seed))
-    return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign))
+    return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign),
+                     exploration)

@@ -23,8 +23,11 @@ def _extend(m, S, idx, block):
     return ca.vertcat(m, M), ca.vertcat(ca.horzcat(S, q), ca.horzcat(q.T, Sy))
 
 
-def step_expr(m, S, pol_data, gp_data, problem, policy, backend: str = "graph"):
-    """Symbolic next-state moments. m (D0,), S (D0,D0); gp_data = [X, beta, iK, hyp]."""
+def step_expr(m, S, pol_data, gp_data, problem, policy, backend: str = "graph",
+              epistemic: bool = False):
+    """Symbolic next-state moments m_next (D0,), S_next (D0,D0); with ``epistemic`` also the
+    expected posterior variance V (E,) of the GP's latent functions at this step's input
+    distribution (blocks.gp_moments_expr). m (D0,), S (D0,D0); gp_data = [X, beta, iK, hyp]."""
     D0, D1 = problem.n_state, problem.n_aug
     trig = trig_function(D0, tuple(problem.angle_idx))
     m1, S1 = _extend(m, S, list(range(D0)), lambda mm, ss: trig(mm, ss))
@@ -32,10 +35,11 @@ def step_expr(m, S, pol_data, gp_data, problem, policy, backend: str = "graph"):
     m2, S2 = _extend(m1, S1, pi, lambda mm, ss: policy.moments(mm, ss, pol_data, backend))
     gi = pi + list(range(D1, D1 + problem.n_actions))
     X, beta, iK, hyp = gp_data
-    Md, Sd, Cd = gp_moments_expr(m2[gi], S2[gi, gi], X, beta, hyp, iK, backend=backend)
+    Md, Sd, Cd, *V = gp_moments_expr(m2[gi], S2[gi, gi], X, beta, hyp, iK, backend=backend,
+                                     epistemic=epistemic)
     Cxd = S2[:D0, gi] @ Cd  # Cov[x_t, delta]
     Sn = S + Sd + Cxd + Cxd.T
-    return m + Md, (Sn + Sn.T) / 2
+    return (m + Md, (Sn + Sn.T) / 2, *V)
 
 
 def gp_data_symbols(N: int, D: int, E: int):
@@ -45,13 +49,17 @@ def gp_data_symbols(N: int, D: int, E: int):
     return syms, ["X", "beta", "iK", "hyp"]
 
 
-def step_function(problem, policy, N: int, backend: str = "graph") -> ca.Function:
-    """Function ``propagate_step(m, S, <policy data>, X, beta, iK, hyp) -> (m_next, S_next)``."""
+def step_function(problem, policy, N: int, backend: str = "graph",
+                  epistemic: bool = False) -> ca.Function:
+    """Function ``propagate_step(m, S, <policy data>, X, beta, iK, hyp) -> (m_next, S_next)``,
+    with ``epistemic`` also V (E,), the expected posterior variance of the latent functions
+    (step_expr)."""
     D0 = problem.n_state
     m, S = ca.MX.sym("m", D0), ca.MX.sym("S", D0, D0)
     pol = [ca.MX.sym(n, *shp) for n, shp in zip(policy.data_names, policy.data_shapes(),
                                                    strict=True)]
     gp, gp_names = gp_data_symbols(N, problem.n_gp_in, D0)
-    mn, Sn = step_expr(m, S, pol, gp, problem, policy, backend)
-    return ca.Function("propagate_step", [m, S, *pol, *gp], [mn, Sn],
-                       ["m", "S", *policy.data_names, *gp_names], ["m_next", "S_next"])
+    outs = step_expr(m, S, pol, gp, problem, policy, backend, epistemic)
+    return ca.Function("propagate_step", [m, S, *pol, *gp], list(outs),
+                       ["m", "S", *policy.data_names, *gp_names],
+                       ["m_next", "S_next", "V"][:len(outs)])
