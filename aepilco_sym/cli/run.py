@@ -15,6 +15,7 @@ from ..learning.config import METHODS, LearnerConfig
 from ..learning.optimizer import METHODS as OPTIMIZERS
 from ..learning.records import TrialRecord, trials_to_success
 from ..objective.numeric import RUNTIME_BACKENDS
+from ..objective.terms import EXPLORATION_MODES
 from ..policy.make import POLICY_KINDS
 from ..problems import PROBLEMS, load_problem
 from ..runs import folder
@@ -25,11 +26,17 @@ from .args import finite, int_at_least
 #: Options a resumed run may change: they only say when the run ends.
 RESUMABLE = ("trials", "stop_after_success")
 #: Options that are LearnerConfig fields of the same name (defaults: LearnerConfig's).
-SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "trials", "seed",
+SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "auto_fraction",
+            "trials", "seed",
             "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
             "n_centres", "backend", "c_objective", "gp_stop_window", "gp_stop_rtol")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME")
+
+
+def _alpha(text: str):
+    """--alpha: a finite number or 'auto'."""
+    return "auto" if text == "auto" else finite("--alpha")(text)
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -38,9 +45,17 @@ def add_parser(sub) -> argparse.ArgumentParser:
     # option defaults are None: LearnerConfig's defaults apply, and --resume can tell what
     # was given
     run.add_argument("--method", choices=METHODS, help="default pilco")
-    run.add_argument("--alpha", type=finite("--alpha"), default=None,
-                     help="exploration weight (alpha_0 with --alpha-decay); default: the "
+    run.add_argument("--alpha", type=_alpha, default=None,
+                     help="exploration weight (alpha_0 with --alpha-decay), or 'auto' (set "
+                     "each trial; --exploration normalised or info-gain); default: the "
                      "system's default_alpha (the paper's value for the built-in systems)")
+    run.add_argument("--exploration", choices=EXPLORATION_MODES,
+                     help="the term alpha weights: paper (Eq. 12, the default), normalised "
+                     "(per step and state dimension) or info-gain (the model's expected "
+                     "information gain)")
+    run.add_argument("--auto-fraction", type=finite("--auto-fraction"), metavar="F",
+                     help="--alpha auto: the term's worth at the start policy as a fraction "
+                     "of its expected cost (default 0.1)")
     run.add_argument("--alpha-decay", type=finite("--alpha-decay"), default=None,
                      metavar="OMEGA", help="alpha_t = alpha_0 exp(-OMEGA t) (paper Eq. 20)")
     run.add_argument("--literal-sign", action="store_true",
@@ -134,7 +149,9 @@ def _summary_line(rec: TrialRecord) -> str:
     return (f"trial {rec.trial:2d} | N={rec.n_train:4d} alpha={rec.alpha:.3g} | "
             f"gp {rec.t_gp:5.1f}s opt {rec.t_opt:5.1f}s roll {rec.t_rollout:4.2f}s | "
             f"predicted {rec.pred_cost.sum():6.2f}"
-            f" real {rec.real_cost.sum():6.2f} | {'SOLVED' if rec.success else 'not solved'}")
+            + (f" explore {rec.J_explore:+.2f}" if rec.alpha and rec.J_explore is not None
+               else "")
+            + f" real {rec.real_cost.sum():6.2f} | {'SOLVED' if rec.success else 'not solved'}")
 
 
 def final_summary(records: list[TrialRecord], dt: float) -> str:

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..gp.settings import GPTrainSettings
 from ..objective.numeric import RUNTIME_BACKENDS
+from ..objective.terms import EXPLORATION_MODES
 from ..policy.make import POLICY_KINDS
 from ..util.validate import finite_scalar, integer
 from .optimizer import METHODS as OPTIMIZERS
@@ -51,9 +52,17 @@ class LearnerConfig:
 
     method: str = "pilco"
     """'pilco' (alpha = 0) or 'aepilco' (exploration weight alpha)."""
-    alpha: float | None = None
+    alpha: float | str | None = None
     """AEPILCO's exploration weight (alpha_0 when decaying); None = the problem's
-    ``default_alpha`` (the paper's value for the built-in systems)."""
+    ``default_alpha`` (the paper's value for the built-in systems); 'auto' = set at each trial
+    by learning/auto_alpha.py (the 'normalised' and 'info-gain' terms only)."""
+    exploration: str = "paper"
+    """The term alpha weights (objective/terms.py): 'paper' (Eq. 12, sum_t ln|Sigma_t|),
+    'normalised' (the same per step and state dimension, from the start policy's value) or
+    'info-gain' (sum_t sum_a 1/2 ln(1 + E[var f_a] / sn_a^2))."""
+    auto_fraction: float = 0.1
+    """alpha 'auto': the exploration term's worth at the start policy, as a fraction of the
+    expected cost there (learning/auto_alpha.py)."""
     alpha_decay: float | None = None
     """omega of alpha_t = alpha_0 exp(-omega t) (paper Eq. 20); None = fixed alpha."""
     literal_sign: bool = False
@@ -108,8 +117,28 @@ class LearnerConfig:
                               ("policy", POLICY_KINDS), ("backend", RUNTIME_BACKENDS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if self.exploration not in EXPLORATION_MODES:
+            raise ValueError(f"exploration must be one of {EXPLORATION_MODES}, "
+                             f"got {self.exploration!r}")
+        if isinstance(self.alpha, str):
+            if self.alpha != "auto":
+                raise ValueError(f"alpha must be a number, None or 'auto', got {self.alpha!r}")
+            if self.alpha_decay is not None:
+                raise ValueError("alpha 'auto' anneals by its own rule; drop alpha_decay")
+            if self.exploration == "paper" or self.method != "aepilco":
+                raise ValueError("alpha 'auto' is a setting of method 'aepilco' with "
+                                 "exploration 'normalised' or 'info-gain' (the paper's term "
+                                 f"keeps the paper's weights), got method {self.method!r}, "
+                                 f"exploration {self.exploration!r}")
+        if not (finite_scalar(self.auto_fraction, "auto_fraction") > 0):
+            raise ValueError(f"auto_fraction must be > 0, got {self.auto_fraction}")
+        if self.exploration == "info-gain" and self.literal_sign:
+            raise ValueError("literal_sign is a reading of the paper's term, not of 'info-gain'")
+        if self.c_objective and self.exploration != "paper":
+            raise ValueError("c_objective: the generated C objective carries the paper's term "
+                             f"only, not exploration {self.exploration!r}")
         for name in ("alpha", "alpha_decay"):
-            if getattr(self, name) is not None:
+            if getattr(self, name) is not None and getattr(self, name) != "auto":
                 finite_scalar(getattr(self, name), name)
         if self.alpha_decay is not None and self.alpha_decay < 0:
             raise ValueError(f"alpha_decay must be >= 0, got {self.alpha_decay}")
@@ -163,11 +192,19 @@ class LearnerConfig:
         return (self.stop_after_success is not None and first is not None
                 and records[-1].trial >= first + self.stop_after_success)
 
+    @property
+    def alpha_auto(self) -> bool:
+        """Whether the weight is set at each trial (learning/auto_alpha.py)."""
+        return self.alpha == "auto"
+
     def alpha_0(self, default_alpha: float | None) -> float:
         """The exploration weight alpha_0: 0 for PILCO, else ``alpha`` or the problem's
-        ``default_alpha``; ValueError if AEPILCO has neither."""
+        ``default_alpha``; ValueError if AEPILCO has neither; NaN for 'auto' (no fixed
+        weight)."""
         if self.method == "pilco":
             return 0.0
+        if self.alpha_auto:
+            return math.nan
         if self.alpha is not None:
             return float(self.alpha)
         if default_alpha is None:

@@ -22,6 +22,7 @@ from ..objective.numeric import make_objective
 from ..plant import Rollout, random_policy, simulate
 from ..policy.make import actions, make_policy
 from ..problems.base import Problem
+from .auto_alpha import auto_alpha
 from .config import LearnerConfig
 from .optimizer import optimize_policy
 from .records import TrialRecord
@@ -83,14 +84,21 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                     settings=config.gp_settings(sparse),
                     Xu0=Xu if (sparse and Xu is not None) else None)
         t_gp = time.perf_counter() - t
-        alpha = config.alpha_at(k, p.default_alpha)
+        alpha = 0.0 if config.alpha_auto else config.alpha_at(k, p.default_alpha)
         t = time.perf_counter()
         obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
                              literal_sign=config.literal_sign, backend=config.backend,
-                             policy=make_policy(p, config.policy, config.n_centres))
+                             policy=make_policy(p, config.policy, config.n_centres),
+                             exploration=config.exploration)
+        theta0 = obj.initial_params() if theta is None else theta
+        if config.alpha_auto:
+            solved = sum(r.success for r in history if r.trial > 0)
+            alpha = auto_alpha(obj.breakdown(theta0), config.exploration,
+                               config.auto_fraction, solved)
+            obj = obj.with_alpha(alpha)
+        obj = obj.with_reference(theta0)  # 'normalised': its term is 0 at the start policy
         if config.c_objective:
             obj = CompiledObjective(obj)
-        theta0 = obj.initial_params() if theta is None else theta
         cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
         res = optimize_policy(obj, theta0, method=config.optimizer, max_iter=config.max_iter,
                               stall=config.stall(), callback=cb)
@@ -109,7 +117,9 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                           res.n_eval, res.J0, res.J, parts["Ec"],
                           np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
                           rule(real), [roll], hyp, Xu, theta, parts["logdet"],
-                          opt_failed=res.n_failed)
+                          opt_failed=res.n_failed, exploration=config.exploration,
+                          J_cost=parts["cost"], J_explore=parts["explore"],
+                          pred_info=parts["info"])
         rollouts.append(roll)
         history.append(rec)
         log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)

@@ -38,7 +38,11 @@ class TrialRecord:
     theta: np.ndarray | None = None  # policy parameters run in this trial
     pred_logdet: np.ndarray | None = None  # (H,) predicted ln|Sigma_t|, t = 1..H
     opt_failed: int | None = None  # policy-search evaluations with a non-finite J or gradient
-    # (None: not recorded, runs saved before this field existed)
+    # (None in this and the fields below: not recorded, runs saved before the field existed)
+    exploration: str | None = None  # the term alpha weighted (objective/terms.py)
+    J_cost: float | None = None  # J's two parts at the policy kept: sum_t E[c_t] ...
+    J_explore: float | None = None  # ... and the weighted exploration term (J = sum of both)
+    pred_info: np.ndarray | None = None  # (H,) predicted information gain I_t, t = 1..H
 
     def summary(self) -> dict:
         """JSON-friendly scalars and the (H,) vectors (no rollouts, GP or policy): one line of

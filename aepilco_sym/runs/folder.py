@@ -200,7 +200,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
     out = Path(out)
     arrays = {"pred_cost": rec.pred_cost, "pred_cost_std": rec.pred_cost_std,
               "real_cost": rec.real_cost, "final_state": rec.final_state}
-    for name in ("hyp", "Xu", "theta", "pred_logdet"):
+    for name in ("hyp", "Xu", "theta", "pred_logdet", "pred_info"):
         if getattr(rec, name) is not None:
             arrays[name] = getattr(rec, name)
     for i, r in enumerate(rec.rollouts):
@@ -236,7 +236,8 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                                        "J0", "J", "success")}
         fields["J0"], fields["J"] = (float("nan") if v is None else v
                                      for v in (fields["J0"], fields["J"]))
-        fields["opt_failed"] = meta.get("opt_failed")  # absent in older run folders
+        for name in ("opt_failed", "exploration", "J_cost", "J_explore"):
+            fields[name] = meta.get(name)  # absent in older run folders
         if arrays:
             npz = Path(out) / f"trial_{k:03d}.npz"
             if not npz.exists():
@@ -251,13 +252,15 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                      for i in range(meta["n_rollouts"])]
         else:
             arr = {name: _json_array(meta.get(name)) for name in
-                   ("pred_cost", "pred_cost_std", "real_cost", "final_state", "pred_logdet")}
+                   ("pred_cost", "pred_cost_std", "real_cost", "final_state", "pred_logdet",
+                    "pred_info")}
             rolls = []
         recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
                                 pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
                                 final_state=arr["final_state"], rollouts=rolls,
                                 hyp=arr.get("hyp"), Xu=arr.get("Xu"), theta=arr.get("theta"),
-                                pred_logdet=arr.get("pred_logdet")))
+                                pred_logdet=arr.get("pred_logdet"),
+                                pred_info=arr.get("pred_info")))
     return recs
 
 

@@ -64,7 +64,8 @@ def replay_trial(out: Path, trial: int, problem: Problem | None = None) -> Trial
         gp = gp_from_hyp(X, Y, rec.hyp)
     obj = make_objective(p, None, None, gp=gp, alpha=rec.alpha, seed=cfg.seed,
                          literal_sign=cfg.literal_sign, backend=cfg.backend,
-                         policy=make_policy(p, cfg.policy, cfg.n_centres))
+                         policy=make_policy(p, cfg.policy, cfg.n_centres),
+                         exploration=cfg.exploration)
     prev = recs[trial - 1].theta
     start = obj.initial_params() if prev is None else np.asarray(prev, float)
-    return TrialReplay(cfg, rec, obj, start)
+    return TrialReplay(cfg, rec, obj.with_reference(start), start)
