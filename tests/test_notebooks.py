@@ -20,9 +20,9 @@ def run_notebook(path: Path, fig_dir: Path, timeout: float = 240) -> subprocess.
                           capture_output=True, text=True, timeout=timeout)
 
 
-def test_the_five_notebooks_are_there():
+def test_the_six_notebooks_are_there():
     names = [p.name for p in NOTEBOOKS]
-    assert len(names) == 5, names
+    assert len(names) == 6, names
     for p in NOTEBOOKS:
         text = p.read_text()
         assert "format_name: percent" in text and "\n# %%" in text, p.name
