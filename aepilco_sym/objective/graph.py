@@ -66,35 +66,33 @@ def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
     gp_used = [gp[0], gp[1], ca.no_grad(gp[2]), gp[3]]
     ins = [theta, m0, S0, *gp, Cc, z, alpha]
 
-    def horizon(epistemic: bool):
-        """J and the per-step outputs; I_t only where ``epistemic`` (else None)."""
-        step = step_function(problem, policy, N, backend, epistemic)
-        stage = stage_function(problem)
-        info_gain = info_gain_function(E)
-        log_sn = gp[3][problem.n_gp_in + 1, :].T
-        m, S = m0, S0
-        Ec, Vc, LD, Ms, Ss, Info = [], [], [], [], [], []
-        for _ in range(H):
-            out = step.call([m, S, *pol, *gp_used], horizon_mode == "inline", False)
-            m, S = out[:2]
-            e, v, ld = stage(m, S, Cc, z)
-            for lst, x in ((Ec, e), (Vc, v), (LD, ld), (Ms, m), (Ss, S)):
-                lst.append(x)
-            if epistemic:
-                Info.append(info_gain(out[2], log_sn))
-        Ec, Vc, LD = ca.vertcat(*Ec), ca.vertcat(*Vc), ca.vertcat(*LD)
-        Info = ca.vertcat(*Info) if epistemic else None
-        J = ca.sum1(Ec) + exploration_term(exploration, ca.sum1(LD),
-                                           ca.sum1(Info) if epistemic else None, alpha,
-                                           literal_sign=literal_sign, H=H, D0=D0)
-        return J, [Ec, Vc, LD, ca.horzcat(*Ms), ca.horzcat(*Ss), Info]
-
-    # the term's own graph for J and its gradient: the paper's term does not pay for I_t, and
-    # its numbers stay those of the graph without it; the breakdown (once per trial) has both
-    J, _ = horizon(exploration == "info-gain")
-    J_b, parts = horizon(True)
-    breakdown = ca.Function("objective_breakdown", ins, [J_b, *parts], list(INPUT_NAMES),
-                            ["J", "Ec", "Vc", "logdet", "M", "Sigma", "info"])
+    inline = horizon_mode == "inline"
+    # J's own chain carries V only where J needs it, so the paper's term keeps the graph (and
+    # the numbers) it always had; elsewhere I_t comes from a probe, a call node on the same
+    # (m, S) that only the breakdown (once per trial) evaluates
+    step = step_function(problem, policy, N, backend, exploration == "info-gain")
+    probe = step if exploration == "info-gain" else step_function(problem, policy, N,
+                                                                     backend, True)
+    stage = stage_function(problem)
+    info_gain = info_gain_function(E)
+    log_sn = gp[3][problem.n_gp_in + 1, :].T
+    m, S = m0, S0
+    Ec, Vc, LD, Ms, Ss, Info = [], [], [], [], [], []
+    for _ in range(H):
+        args = [m, S, *pol, *gp_used]
+        out = step.call(args, inline, False)
+        V = out[2] if probe is step else probe.call(args, False, False)[2]
+        m, S = out[:2]
+        e, v, ld = stage(m, S, Cc, z)
+        for lst, x in ((Ec, e), (Vc, v), (LD, ld), (Ms, m), (Ss, S),
+                       (Info, info_gain(V, log_sn))):
+            lst.append(x)
+    Ec, Vc, LD, Info = (ca.vertcat(*x) for x in (Ec, Vc, LD, Info))
+    J = ca.sum1(Ec) + exploration_term(exploration, ca.sum1(LD), ca.sum1(Info), alpha,
+                                       literal_sign=literal_sign, H=H, D0=D0)
+    breakdown = ca.Function("objective_breakdown", ins,
+                            [J, Ec, Vc, LD, ca.horzcat(*Ms), ca.horzcat(*Ss), Info],
+                            list(INPUT_NAMES), ["J", "Ec", "Vc", "logdet", "M", "Sigma", "info"])
     value_grad = ca.Function("objective_value_grad", ins, [J, ca.gradient(J, theta)],
                              list(INPUT_NAMES), ["J", "dJ_dtheta"])
     return ObjectiveFunctions(breakdown, value_grad, H, policy.n_params)
