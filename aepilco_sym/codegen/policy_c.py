@@ -1,11 +1,14 @@
 """A learned policy u = pi(x) as standalone C (libm only), and checks of a compiled copy.
 
-``policy_source`` writes ``void NAME(const double x[D0], double u[U])`` for an RBF policy with
-fixed parameters: the body is native/c/rbf_policy.c (sin/cos augmentation, the RBF network,
-the squashing u_max (9 sin v + sin 3v) / 8); here its sizes, inputs and constant tables (the
-weights solved once, by RBFPolicy.weights) are written in front of it. Only <math.h>; no
-allocation, no globals but constant tables. ``compile_policy`` builds it, ``CPolicy`` loads a
-compiled copy through ctypes and ``check_policy`` compares it with the Python policy.
+``policy_source`` writes ``void NAME(const double x[D0], double u[U])`` for an RBF or a linear
+policy with fixed parameters: the body is native/c/rbf_policy.c or linear_policy.c (sin/cos
+augmentation, the RBF network or W y + b, the squashing u_max (9 sin v + sin 3v) / 8); here its
+sizes, inputs and constant tables (those of policy/table.py's ``PolicyTable``: for the RBF
+policy the weights solved once, by RBFPolicy.weights) are written in front of it. Only
+<math.h>; no allocation, no globals but constant tables. ``policy_main_source`` is a small
+program around it that prints the actions of states it reads. ``compile_policy`` builds a
+shared library, ``CPolicy`` loads it through ctypes and ``check_policy`` compares it with the
+Python policy.
 """
 
 from __future__ import annotations
@@ -17,9 +20,8 @@ import numpy as np
 
 from ..native.build import CSource, compile_shared, package_source
 from ..policy.make import actions
-from ..policy.rbf import RBFPolicy
+from ..policy.table import PolicyTable
 from ..problems.base import Problem
-from ..util.validate import as_array
 
 #: Flags for the generated policy (warnings are errors: the file must be clean C99).
 POLICY_FLAGS = ("-O2", "-std=c99", "-Wall", "-Werror")
@@ -31,55 +33,62 @@ def _c_array(values) -> str:
     return "{\n  " + ",\n  ".join(lines) + "\n}"
 
 
-def policy_source(problem: Problem, policy: RBFPolicy, theta, name: str = "aepilco_policy",
-                  comment: str = "") -> tuple[str, str]:
-    """(C source, header) of ``void name(const double x[D0], double u[U])``."""
-    if not isinstance(policy, RBFPolicy):
-        raise ValueError("only the RBF policy is supported")
+def _body(name: str) -> str:
+    return package_source(name).split("/* BODY */\n", 1)[1]
+
+
+def policy_source(problem: Problem, policy, theta, name: str = "aepilco_policy",
+                  comment: str = "", header: str | None = None) -> tuple[str, str]:
+    """(C source, header) of ``void name(const double x[D0], double u[U])`` for ``policy``
+    (RBFPolicy or LinearPolicy) with parameters theta. ``header``: the header's file name
+    that the source includes (default NAME.h)."""
     if not name.isidentifier():
         raise ValueError(f"name must be a C identifier, got {name!r}")
-    theta = as_array(theta, "theta", (policy.n_params,))
-    centres, _, log_ls = policy.split(theta)
-    beta = policy.weights(theta)
-    ell = np.exp(log_ls)  # (P, U)
-    zc = np.stack([centres / ell[:, a] for a in range(policy.U)])  # (U, nc, P)
-    D0, P, U, nc = problem.n_state, policy.P, policy.U, policy.nc
-    inputs = []  # C expressions of the policy inputs y[policy_idx]
-    for j in problem.policy_idx:
-        if j < D0:
-            inputs.append(f"x[{j}]")
-        else:
-            k, c = divmod(j - D0, 2)
-            inputs.append(f"{'cos' if c else 'sin'}(x[{problem.angle_idx[k]}])")
+    table = PolicyTable.from_policy(problem, policy, theta)
+    t, U, P = table.arrays, table.n_actions, len(table.inputs)
     up = name.upper()
-    body = package_source("rbf_policy.c").split("/* BODY */\n", 1)[1]
-    text = f"""/* {name}: RBF policy u = pi(x) of aepilco_sym ({problem.name}).
+    header = f"{name}.h" if header is None else header
+    inputs = ", ".join(f"x[{i}]" if f == "x" else f"{f}(x[{i}])" for f, i in table.inputs)
+    if table.kind == "rbf":
+        what = "RBF"
+        law = ("v_a = sum_i beta_ai exp(-|(y - c_i) / ell_a|^2 / 2)")
+        defs = f"#define NC_ {table.n_centres}\n"
+        tables = {"ell": t["lengthscales"], "zc": t["centres_scaled"], "beta": t["beta"]}
+        sizes = {"ell": "U_ * P_", "zc": "U_ * NC_ * P_", "beta": "U_ * NC_"}
+        body = _body("rbf_policy.c")
+    else:
+        what = "linear"
+        law = "v = W y + b"
+        defs = ""
+        tables = {"W": t["W"], "b": t["b"]}
+        sizes = {"W": "U_ * P_", "b": "U_"}
+        body = _body("linear_policy.c")
+    tables["umax"], sizes["umax"] = table.u_max, "U_"
+    consts = "\n".join(f"static const double {k}[{sizes[k]}] = {_c_array(v)};"
+                       for k, v in tables.items())
+    text = f"""/* {name}: {what} policy u = pi(x) of aepilco_sym ({problem.name}).
 {comment}
-   x: ODE state ({', '.join(problem.state_names)}), {D0} doubles; u: {U} action(s)
+   x: ODE state ({', '.join(problem.state_names)}), {problem.n_state} doubles; u: {U} action(s)
    ({', '.join(problem.action_names)}), |u_k| <= u_max = ({', '.join(map(str, problem.u_max))}).
-   u = u_max (9 sin v + sin 3v) / 8,  v_a = sum_i beta_ai exp(-|(y - c_i) / ell_a|^2 / 2),
+   u = u_max (9 sin v + sin 3v) / 8,  {law},
    y = policy inputs ({P}): non-angle states, then sin/cos of each angle.
    Generated by aepilco_sym.codegen.policy_source; depends on <math.h> only. */
 #include <math.h>
-#include "{name}.h"
+#include "{header}"
 
 #define NAME {name}
 #define NX_ {up}_NX
-#define NC_ {nc}
-#define P_ {P}
+{defs}#define P_ {P}
 #define U_ {up}_NU
-#define POLICY_INPUTS(x) {', '.join(inputs)}
+#define POLICY_INPUTS(x) {inputs}
 
-static const double ell[U_ * P_] = {_c_array(ell.T)};
-static const double zc[U_ * NC_ * P_] = {_c_array(zc)};
-static const double beta[U_ * NC_] = {_c_array(beta.T)};
-static const double umax[U_] = {_c_array(problem.u_max)};
+{consts}
 
 {body}"""
-    header = f"""/* {name}: RBF policy of aepilco_sym ({problem.name}); see {name}.c. */
+    hdr = f"""/* {name}: {what} policy of aepilco_sym ({problem.name}); see {name}.c. */
 #ifndef {up}_H
 #define {up}_H
-#define {up}_NX {D0}
+#define {up}_NX {problem.n_state}
 #define {up}_NU {U}
 #ifdef __cplusplus
 extern "C" {{
@@ -90,10 +99,27 @@ void {name}(const double x[{up}_NX], double u[{up}_NU]);
 #endif
 #endif
 """
-    return text, header
+    return text, hdr
 
 
-def write_policy(problem: Problem, policy: RBFPolicy, theta, out_dir, *,
+def policy_main_source(problem: Problem, name: str = "aepilco_policy",
+                       header: str | None = None) -> str:
+    """C source of a program that prints ``name``'s actions (%.17g) for the states on its
+    command line or standard input (native/c/policy_main.c)."""
+    if not name.isidentifier():
+        raise ValueError(f"name must be a C identifier, got {name!r}")
+    up = name.upper()
+    return f"""/* Prints the action(s) ({', '.join(problem.action_names)}) of the policy {name}
+   at ODE states ({', '.join(problem.state_names)}) of {problem.name}.
+   Generated by aepilco_sym.codegen.policy_main_source. */
+#include "{f"{name}.h" if header is None else header}"
+#define POLICY_FN {name}
+#define POLICY_NX {up}_NX
+#define POLICY_NU {up}_NU
+{_body("policy_main.c")}"""
+
+
+def write_policy(problem: Problem, policy, theta, out_dir, *,
                  name: str = "aepilco_policy", comment: str = "") -> list[Path]:
     """Write NAME.c and NAME.h into ``out_dir``; returns their paths."""
     src, hdr = policy_source(problem, policy, theta, name, comment=comment)
@@ -140,23 +166,28 @@ class CPolicy:
         return np.array([self(x) for x in np.atleast_2d(X)])
 
 
-def policy_rounding_scale(problem: Problem, policy: RBFPolicy, theta, X) -> np.ndarray:
-    """Per state x (rows of X (k, D0)): max(1, 1.5 max(u_max) sum_i |beta_ai k_ai(x)|), the
-    size of the rounding error of any evaluation of u in units of the relative precision
-    (|du/dv| <= 1.5 u_max; v = sum_i beta_i k_i cancels when the weights beta are large)."""
-    theta = np.asarray(theta, float)
-    centres, _, log_ls = policy.split(theta)
-    beta = policy.weights(theta)
-    Y = problem.augment(np.atleast_2d(X))[:, list(problem.policy_idx)]
+def policy_rounding_scale(problem: Problem, policy, theta, X) -> np.ndarray:
+    """Per state x (rows of X (k, D0)): max(1, 1.5 max(u_max) s(x)), the size of the rounding
+    error of any evaluation of u in units of the relative precision. |du/dv| <= 1.5 u_max, and
+    s(x) is the largest sum of the magnitudes of the terms added into one v_a: for the RBF
+    policy sum_i |beta_ai k_ai(x)| (v cancels when the weights beta are large), for the linear
+    one sum_p |W_ap y_p| + |b_a|."""
+    table = PolicyTable.from_policy(problem, policy, theta)
+    t = table.arrays
+    Y = table.policy_inputs(np.atleast_2d(np.asarray(X, float)))
     tot = np.zeros(len(Y))
-    for a in range(policy.U):
-        ell = np.exp(log_ls[:, a])
-        K = np.exp(-0.5 * (((Y / ell)[:, None] - (centres / ell)[None]) ** 2).sum(-1))
-        tot = np.maximum(tot, (K * np.abs(beta[:, a])).sum(1))
+    for a in range(table.n_actions):
+        if table.kind == "rbf":
+            Zx = Y / t["lengthscales"][a]
+            K = np.exp(-0.5 * ((Zx[:, None] - t["centres_scaled"][a][None]) ** 2).sum(-1))
+            size = (K * np.abs(t["beta"][a])).sum(1)
+        else:
+            size = np.abs(Y * t["W"][a]).sum(1) + abs(t["b"][a])
+        tot = np.maximum(tot, size)
     return np.maximum(1.0, 1.5 * max(problem.u_max) * tot)
 
 
-def check_policy(so, name: str, problem: Problem, policy: RBFPolicy, theta, n: int = 300,
+def check_policy(so, name: str, problem: Problem, policy, theta, n: int = 300,
                  seed: int = 0) -> float:
     """Largest |u_C - u_Python| / policy_rounding_scale over n random states (must be < 1e-12
     for a correct build): states from N(m0, 0.1^2), N(m0, 3^2) and U(-20, 20)."""

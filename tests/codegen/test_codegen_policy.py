@@ -9,8 +9,8 @@ import pytest
 
 from aepilco_sym import cli, codegen, native
 from aepilco_sym.learning import LearnerConfig, TrialRecord
-from aepilco_sym.policy import RBFPolicy, actions, default_log_lengthscales
-from aepilco_sym.problems import CARTPOLE
+from aepilco_sym.policy import LinearPolicy, RBFPolicy, actions, default_log_lengthscales
+from aepilco_sym.problems import CARTPOLE, PENDUBOT
 from aepilco_sym.runs import folder, load_run_policy
 
 
@@ -107,3 +107,22 @@ def test_codegen_policy_command(policy_run, tmp_path, capsys):
     assert run_cli(["codegen", "policy", str(tmp_path / "nowhere")]) == 2
     assert run_cli(["codegen", "policy", str(run_dir), "--trial", "7"]) == 2
     assert run_cli(["codegen", "policy", str(run_dir), "--name", "1bad"]) == 2
+
+
+def test_generated_linear_policy_reproduces_python_policy(tmp_path):
+    p = PENDUBOT  # two angles: four sin/cos inputs
+    pol = LinearPolicy.for_problem(p)
+    theta = np.random.default_rng(4).standard_normal(pol.n_params)
+    c_file, _ = codegen.write_policy(p, pol, theta, tmp_path, name="lin")
+    assert set(re.findall(r"#include\s*<([^>]+)>", c_file.read_text())) == {"math.h"}
+    so = codegen.compile_policy(c_file)
+    X = np.random.default_rng(8).uniform(-8, 8, size=(200, p.n_state))
+    ref = actions(p, pol, theta, X)
+    u = codegen.CPolicy(so, "lin", p.n_state, p.n_actions).evaluate(X)
+    scale = codegen.policy_rounding_scale(p, pol, theta, X)
+    assert np.ptp(ref) > 1.0 and np.max(scale) < 1e3
+    assert np.all(np.abs(u - ref)[:, 0] <= 1e-12 * scale)
+    assert codegen.check_policy(so, "lin", p, pol, theta) < 1e-12
+    th2 = theta.copy()
+    th2[-1] += 1e-9  # the offset b
+    assert codegen.check_policy(so, "lin", p, pol, th2) > 1e-12

@@ -201,6 +201,8 @@ def test_loading_compiled_blocks_keeps_denormals():
     ("gp_block.c", ["-DN_=4", "-DD_=1", "-DE_=1", "-DLAT_=0", "-DNAME=blk"]),
     ("gp_block.c", []),  # its own defaults
     ("rbf_policy.c", []),
+    ("linear_policy.c", []),
+    ("policy_main.c", []),
 ])
 def test_shipped_c_sources_compile_cleanly(name, defines, tmp_path):
     """The package's .c files are real C: -Wall -Werror, as any C tooling would see them."""
