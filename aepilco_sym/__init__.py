@@ -10,7 +10,8 @@ from .gp import GaussianProcess, GPTrainSettings, fit_gp
 from .learning import LearnerConfig, TrialRecord, learn
 from .objective import Objective, make_objective
 from .problems import PROBLEMS, Problem, load_problem
+from .runs import load_policy
 
 __all__ = ["PROBLEMS", "GPTrainSettings", "GaussianProcess", "LearnerConfig", "Objective",
-           "Problem", "TrialRecord", "__version__", "fit_gp", "learn", "load_problem",
-           "make_objective"]
+           "Problem", "TrialRecord", "__version__", "fit_gp", "learn", "load_policy",
+           "load_problem", "make_objective"]

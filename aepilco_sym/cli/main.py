@@ -1,4 +1,4 @@
-"""The ``aepilco`` command: ``run``, ``list``, ``eval`` and ``codegen``.
+"""The ``aepilco`` command: ``run``, ``list``, ``eval``, ``codegen`` and ``export``.
 
 A system is named once, here: a built-in name, FILE.py:NAME or module:NAME
 (problems.load_problem); everything below receives the Problem object. Bad input prints a
@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import codegen, evaluate, run
+from . import codegen, evaluate, export, run
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="list the built-in systems and their key settings")
     codegen.add_parser(sub)
     evaluate.add_parser(sub)
+    export.add_parser(sub)
     return ap
 
 
@@ -33,6 +34,8 @@ def main(argv=None) -> int:
         return codegen.cmd_codegen(a, ap)
     if a.command == "eval":
         return evaluate.cmd_eval(a, ap)
+    if a.command == "export":
+        return export.cmd_export(a, ap)
     return run.cmd_run(a, ap)
 
 

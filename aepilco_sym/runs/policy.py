@@ -37,11 +37,13 @@ def load_run_policy(run_dir, trial: int | None = None, problem: Problem | None =
     saved = read_run(run_dir)
     prob = saved.load_problem() if problem is None else problem
     recs = [r for r in load_trials(run_dir) if r.theta is not None]
+    have = [r.trial for r in recs]
     if trial is not None:
         recs = [r for r in recs if r.trial == trial]
     if not recs:
         what = f"trial {trial}" if trial is not None else "a finished controlled trial"
-        raise ValueError(f"{run_dir}: no policy for {what}")
+        raise ValueError(f"{run_dir}: no policy for {what} (trials with a policy: "
+                         f"{', '.join(map(str, have)) or 'none'})")
     rec = recs[-1]
     cfg = saved.config
     policy = make_policy(prob, cfg.policy, cfg.n_centres)
