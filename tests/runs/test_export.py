@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -301,3 +302,32 @@ def test_a_committed_format_1_export_still_loads(name):
     np.testing.assert_allclose(u[:, 0], EXPECTED[name], rtol=0, atol=1e-12 * 10.0)
     for x, e in zip(STATES, EXPECTED[name], strict=True):
         assert abs(sp(x)[0] - e) <= 1e-12 * 10.0
+
+
+def test_the_readmes_shipping_example_runs(run, tmp_path, monkeypatch, capsys):
+    """README.md, "Shipping a learned policy": its commands, on a fake cartpole run."""
+    import re
+    import shlex
+    import subprocess
+
+    run_dir, _ = run
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = text.split("## Shipping a learned policy", 1)[1].split("\n## ", 1)[0]
+    export_cmd, python, build = re.findall(r"```(?:bash|python)\n(.*?)```", section, re.S)
+    monkeypatch.chdir(tmp_path)
+    argv = shlex.split(export_cmd)
+    assert argv[:2] == ["aepilco", "export"]
+    argv[2] = str(run_dir)  # the README's run folder is a real learning run
+    assert cli.main(argv[1:]) == 0
+    shown = {}
+    exec(compile(python, "README-python", "exec"), shown)
+    assert shown["u"].shape == (1,) and shown["U"].shape == (2, 1)
+    assert abs(shown["U"][0, 0] - shown["u"][0]) <= 1e-12 * 10.0
+    assert "cartpole" in capsys.readouterr().out
+    if aepilco_sym.native.compiler() is not None and shutil.which("cc"):
+        proc = subprocess.run(["bash", "-e", "-c", build], capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        lines = proc.stdout.split()
+        ref = shown["policy"]([[0.0] * 4, [0.1, 0.0, 0.0, 3.1]])[:, 0]
+        assert len(lines) == 3 and float(lines[0]) == float(lines[1])
+        assert np.allclose([float(w) for w in lines[1:]], ref, rtol=0, atol=1e-11)
