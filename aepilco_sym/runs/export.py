@@ -29,7 +29,7 @@ from .shipped import (
     POLICY_NPZ,
     PolicyFileError,
     ShippedPolicy,
-    shipped_from_run,
+    shipped_policy,
 )
 
 #: The C function an export defines (policy.h declares it).
@@ -45,23 +45,39 @@ def export_policy(run_dir, out_dir, trial: int | None = None, force: bool = Fals
     replaced whole). ValueError (PolicyFileError, RunFolderError) naming the bad value, with
     nothing written, otherwise. ``problem``: the run's system, if the folder cannot load it."""
     run_dir, out = Path(run_dir), Path(out_dir)
-    _check_target(out, force)
+    check_target(out, force)
     if not run_dir.is_dir():
         raise PolicyFileError(f"run folder {run_dir} does not exist")
     rp = load_run_policy(run_dir, trial, problem)
+    return write_export(out, rp.problem, rp.policy, rp.theta, run_dir, rp.trial,
+                        read_run(run_dir).git_commit)
+
+
+def write_export(out, problem: Problem, policy, theta, source, trial: int | None = None,
+                 source_git_commit: str | None = None,
+                 extra: dict[str, bytes] | None = None) -> Path:
+    """Write the export folder ``out`` of ``policy`` with parameters theta on ``problem``,
+    made in the folder ``source`` (a run folder and its ``trial``, or another), with the
+    ``extra`` files (name -> content) beside the export's own. The caller has checked
+    ``out`` (check_target) before the work that made the policy."""
+    out = Path(out)
     created = datetime.now(UTC).isoformat(timespec="seconds")
-    sp = shipped_from_run(rp, run_dir, read_run(run_dir).git_commit, created)
-    comment = f"   Exported from the run folder {sp.run_dir}, trial {sp.trial}, on {created}."
-    src, hdr = policy_source(rp.problem, rp.policy, rp.theta, C_NAME, comment=comment,
+    sp = shipped_policy(problem, policy, theta, source, trial, source_git_commit, created)
+    comment = f"   Exported from {sp.run_dir}{_trial_text(sp)} on {created}."
+    src, hdr = policy_source(problem, policy, theta, C_NAME, comment=comment,
                              header="policy.h")
     buf = io.BytesIO()
     np.savez(buf, **sp.table.arrays)
     files = {POLICY_JSON: json_text(sp.to_json()).encode(),
              POLICY_NPZ: buf.getvalue(), "policy.c": src.encode(), "policy.h": hdr.encode(),
-             "policy_main.c": policy_main_source(rp.problem, C_NAME, "policy.h").encode(),
-             "README.txt": readme_text(sp, rp.problem).encode()}
+             "policy_main.c": policy_main_source(problem, C_NAME, "policy.h").encode(),
+             "README.txt": readme_text(sp, problem).encode()} | dict(extra or {})
     _write_folder(out, files)
     return out
+
+
+def _trial_text(sp: ShippedPolicy) -> str:
+    return "" if sp.trial is None else f", trial {sp.trial},"
 
 
 def json_text(payload: dict) -> str:
@@ -70,7 +86,9 @@ def json_text(payload: dict) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-def _check_target(out: Path, force: bool) -> None:
+def check_target(out: Path, force: bool) -> None:
+    """PolicyFileError unless ``out`` is free for an export: absent, empty, or (with
+    ``force``) an earlier export."""
     if out.exists() and not out.is_dir():
         raise PolicyFileError(f"{out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()):
@@ -121,7 +139,7 @@ def readme_text(sp: ShippedPolicy, problem: Problem) -> str:
     size = f"{sp.n_centres} centres" if sp.kind == "rbf" else "linear"
     return f"""A learned policy of the system {sp.system} ({sp.kind}, {size}), exported by
 aepilco_sym {sp.version} on {sp.created}
-from the run folder {sp.run_dir}, trial {sp.trial}.
+from {sp.run_dir}{_trial_text(sp).rstrip(",")}.
 
 u = pi(x): x is the ODE state ({', '.join(sp.state_names)}),
 u the action ({', '.join(sp.action_names)}), |u| <= u_max = ({umax}).

@@ -88,13 +88,22 @@ class ShippedPolicy:
                 "git_commit": self.git_commit, "created": self.created}
 
 
+def shipped_policy(problem: Problem, policy, theta, source, trial: int | None = None,
+                   source_git_commit: str | None = None,
+                   created: str | None = None) -> ShippedPolicy:
+    """The ShippedPolicy of ``policy`` (RBFPolicy or LinearPolicy) with parameters theta on
+    ``problem``, made in the folder ``source`` (a run folder and its ``trial``, or another)."""
+    p = problem
+    return ShippedPolicy(PolicyTable.from_policy(p, policy, theta), p.name, p.state_names,
+                         p.action_names, p.dt, str(Path(source).resolve()), trial,
+                         source_git_commit, __version__, git_commit(), created)
+
+
 def shipped_from_run(rp: RunPolicy, run_dir, run_git_commit: str | None = None,
                      created: str | None = None) -> ShippedPolicy:
     """The ShippedPolicy of a run's policy ``rp`` (load_run_policy)."""
-    p: Problem = rp.problem
-    return ShippedPolicy(PolicyTable.from_policy(p, rp.policy, rp.theta), p.name,
-                         p.state_names, p.action_names, p.dt, str(Path(run_dir).resolve()),
-                         rp.trial, run_git_commit, __version__, git_commit(), created)
+    return shipped_policy(rp.problem, rp.policy, rp.theta, run_dir, rp.trial, run_git_commit,
+                          created)
 
 
 def load_policy(path, trial: int | None = None) -> ShippedPolicy:
