@@ -1,4 +1,5 @@
-"""The ``aepilco`` command: ``run``, ``list``, ``eval``, ``codegen`` and ``export``.
+"""The ``aepilco`` command: ``run``, ``list``, ``eval``, ``codegen``, ``export``, ``fit-gp``
+and ``optimise``.
 
 A system is named once, here: a built-in name, FILE.py:NAME or module:NAME
 (problems.load_problem); everything below receives the Problem object. Bad input prints a
@@ -10,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import codegen, evaluate, export, run
+from . import codegen, evaluate, export, offline, run
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     codegen.add_parser(sub)
     evaluate.add_parser(sub)
     export.add_parser(sub)
+    offline.add_parsers(sub)
     return ap
 
 
@@ -36,6 +38,10 @@ def main(argv=None) -> int:
         return evaluate.cmd_eval(a, ap)
     if a.command == "export":
         return export.cmd_export(a, ap)
+    if a.command == "fit-gp":
+        return offline.cmd_fit_gp(a, ap)
+    if a.command == "optimise":
+        return offline.cmd_optimise(a, ap)
     return run.cmd_run(a, ap)
 
 

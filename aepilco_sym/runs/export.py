@@ -72,7 +72,7 @@ def write_export(out, problem: Problem, policy, theta, source, trial: int | None
              POLICY_NPZ: buf.getvalue(), "policy.c": src.encode(), "policy.h": hdr.encode(),
              "policy_main.c": policy_main_source(problem, C_NAME, "policy.h").encode(),
              "README.txt": readme_text(sp, problem).encode()} | dict(extra or {})
-    _write_folder(out, files)
+    write_folder(out, files)
     return out
 
 
@@ -86,22 +86,24 @@ def json_text(payload: dict) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-def check_target(out: Path, force: bool) -> None:
-    """PolicyFileError unless ``out`` is free for an export: absent, empty, or (with
-    ``force``) an earlier export."""
+def check_target(out: Path, force: bool, marker: str = POLICY_JSON,
+                 what: str = "policy export") -> None:
+    """PolicyFileError unless ``out`` is free for a folder of its kind (``what``, recognised
+    by its file ``marker``): absent, empty, or (with ``force``) an earlier one."""
     if out.exists() and not out.is_dir():
         raise PolicyFileError(f"{out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()):
-        if not (out / POLICY_JSON).is_file():
-            raise PolicyFileError(f"{out} is not empty and holds no policy export (no "
-                                  f"{POLICY_JSON}); choose a new folder")
+        if not (out / marker).is_file():
+            raise PolicyFileError(f"{out} is not empty and holds no {what} (no {marker}); "
+                                  "choose a new folder")
         if not force:
-            raise PolicyFileError(f"{out} already holds a policy export; choose a new folder "
-                                  "or pass --force (force=True) to replace it")
+            raise PolicyFileError(f"{out} already holds a {what}; choose a new folder or "
+                                  "pass --force (force=True) to replace it")
 
 
-def _write_folder(out: Path, files: dict[str, bytes]) -> None:
-    """Write ``files`` into a temporary folder beside ``out``, then put it in out's place."""
+def write_folder(out: Path, files: dict[str, bytes]) -> None:
+    """Write ``files`` (name -> content) into a temporary folder beside ``out``, then put it
+    in out's place (replacing what is there whole), so ``out`` is never half written."""
     out = Path(os.path.abspath(out))  # "." has no name to put beside it
     tag = f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
     tmp = out.with_name(f".{out.name}.tmp-{tag}")
@@ -110,7 +112,7 @@ def _write_folder(out: Path, files: dict[str, bytes]) -> None:
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp.mkdir()
     except OSError as exc:
-        raise PolicyFileError(f"cannot create the export folder {out}: {exc}") from None
+        raise PolicyFileError(f"cannot create the folder {out}: {exc}") from None
     try:
         for name, data in files.items():
             with open(tmp / name, "wb") as f:

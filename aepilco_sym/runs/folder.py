@@ -110,23 +110,29 @@ class SavedRun:
     def load_problem(self) -> Problem:
         """The run's system, loaded from ``problem_source`` and checked against the settings
         the run started with."""
-        if self.problem_source is None:
-            raise RunFolderError(f"this run's system {self.problem!r} was passed as a Python "
-                                 "object, so the folder cannot load it; pass the Problem "
-                                 "(or FILE.py:NAME) explicitly")
-        try:
-            p = load_problem(self.problem_source)
-        except ValueError as exc:
-            raise RunFolderError(f"cannot load this run's system: {exc}") from None
-        if self.problem_settings is not None:
-            now = json.loads(json.dumps(p.settings()))
-            diff = sorted(k for k in set(now) | set(self.problem_settings)
-                          if now.get(k) != self.problem_settings.get(k))
-            if diff:
-                raise RunFolderError(f"{self.problem_source} is not the system this run "
-                                     f"started with (differs in {', '.join(diff)}); pass "
-                                     "that Problem explicitly")
-        return p
+        return load_saved_problem(self.problem, self.problem_source, self.problem_settings)
+
+
+def load_saved_problem(name: str, source: str | None, settings: dict | None) -> Problem:
+    """The system a folder names: loaded from ``source`` (load_problem's spec) and checked
+    against the ``settings`` (Problem.settings()) it was saved with. RunFolderError if it
+    cannot be loaded or has changed."""
+    if source is None:
+        raise RunFolderError(f"this folder's system {name!r} was passed as a Python object, "
+                             "so the folder cannot load it; pass the Problem (or "
+                             "FILE.py:NAME) explicitly")
+    try:
+        p = load_problem(source)
+    except ValueError as exc:
+        raise RunFolderError(f"cannot load this folder's system: {exc}") from None
+    if settings is not None:
+        now = json.loads(json.dumps(p.settings()))
+        diff = sorted(k for k in set(now) | set(settings) if now.get(k) != settings.get(k))
+        if diff:
+            raise RunFolderError(f"{source} is not the system this folder was made with "
+                                 f"(differs in {', '.join(diff)}); pass that Problem "
+                                 "explicitly")
+    return p
 
 
 def problem_source(problem: Problem) -> str | None:

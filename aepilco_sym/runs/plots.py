@@ -36,6 +36,22 @@ def plot_cost(rec: TrialRecord, problem: Problem, path: Path) -> None:
     plt.close(fig)
 
 
+def plot_predicted_cost(pred_cost: np.ndarray, pred_cost_std: np.ndarray, problem: Problem,
+                        path: Path, title: str) -> None:
+    """Predicted E[c_t] (H,) with a +-2 std band (std (H,)), t = 1..H: a policy's cost as
+    the dynamics model foresees it (no real rollout to compare with)."""
+    t = np.arange(1, len(pred_cost) + 1) * problem.dt
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.fill_between(t, pred_cost - 2 * pred_cost_std, pred_cost + 2 * pred_cost_std,
+                    alpha=0.25, label="predicted +-2 std")
+    ax.plot(t, pred_cost, "-o", ms=3, label="predicted E[c]")
+    ax.set(xlabel="time (s)", ylabel="cost", ylim=(-0.05, 1.05), title=title)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def plot_states(rec: TrialRecord, problem: Problem, path: Path) -> None:
     """True and observed state trajectories of the trial's (last) rollout."""
     r = rec.rollouts[-1]
