@@ -60,14 +60,23 @@ SYSTEMS = {
                                         {"pilco": (134, 3.9), "aepilco": (112, 4.7)}),
 }
 
-#: method name -> (learner method, alpha schedule, literal sign of Eq. 12)
+#: method name -> (learner method, alpha schedule, literal sign of Eq. 12, exploration term).
+#: The paper's methods use its term and its alphas; the scale-free terms (objective/terms.py,
+#: ours) run with alpha 'auto' or, as a sweep, a fixed alpha given as NAME@ALPHA (there is
+#: no paper value for them).
 METHODS = {
-    "pilco": ("pilco", None, False),
-    "aepilco-fixed": ("aepilco", "fixed", False),
-    "aepilco-fixed-literal": ("aepilco", "fixed", True),
-    "aepilco-decay": ("aepilco", "decay", False),
-    "aepilco-decay-literal": ("aepilco", "decay", True),
+    "pilco": ("pilco", None, False, "paper"),
+    "aepilco-fixed": ("aepilco", "fixed", False, "paper"),
+    "aepilco-fixed-literal": ("aepilco", "fixed", True, "paper"),
+    "aepilco-decay": ("aepilco", "decay", False, "paper"),
+    "aepilco-decay-literal": ("aepilco", "decay", True, "paper"),
+    "aepilco-info-auto": ("aepilco", "auto", False, "info-gain"),
+    "aepilco-norm-auto": ("aepilco", "auto", False, "normalised"),
+    "aepilco-info": ("aepilco", "fixed", False, "info-gain"),
+    "aepilco-norm": ("aepilco", "fixed", False, "normalised"),
 }
+#: methods that exist only with an @ALPHA (no default weight)
+NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 
 #: paper: the paper's line-search budgets; reference: the original package's 150;
 #: paper-gpstop: the paper's budgets with GP training's progress rule (GP_STOP), the
@@ -101,6 +110,8 @@ def parse_method(method: str) -> tuple[str, float | None]:
         raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)} "
                          "(fixed-alpha ones may take @alpha, e.g. aepilco-fixed@0.1)")
     if not at:
+        if base in NEEDS_ALPHA:
+            raise ValueError(f"{base!r} needs a weight: {base}@ALPHA (e.g. {base}@0.1)")
         return base, None
     if METHODS[base][1] != "fixed":
         raise ValueError(f"only fixed-alpha methods take @alpha, got {method!r}")
@@ -124,8 +135,8 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
     s = SYSTEMS[system]
-    learner_method, schedule, literal = METHODS[base]
-    alpha = None if schedule is None else (s.alpha_fixed if schedule == "fixed" else ALPHA0)
+    learner_method, schedule, literal, exploration = METHODS[base]
+    alpha = {None: None, "fixed": s.alpha_fixed, "decay": ALPHA0, "auto": "auto"}[schedule]
     if alpha_given is not None:
         alpha = alpha_given
     decay = s.omega if schedule == "decay" else None
@@ -137,7 +148,8 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     # learner's default: "bfgs-wp", the one every committed grid ran with
     gp_stop = GP_STOP if variant == "paper-gpstop" else (None, 1e-3)
     return LearnerConfig(optimizer="bfgs-wp", method=learner_method, alpha=alpha,
-                         alpha_decay=decay, literal_sign=literal, trials=trials, seed=seed,
+                         alpha_decay=decay, literal_sign=literal, exploration=exploration,
+                         trials=trials, seed=seed,
                          max_iter=iters,
                          n_centres=centres, fitc_max_iter=10 if quick else 100,
                          gp_max_iter=30 if quick else 300,

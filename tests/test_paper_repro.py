@@ -29,6 +29,19 @@ def test_configs_follow_the_paper():
     assert make_config("cartpole", "pilco", 0).stop_after_success is None
 
 
+def test_the_scale_free_exploration_methods():
+    a = make_config("cartpole", "aepilco-info-auto", 1)
+    assert (a.method, a.alpha, a.exploration, a.alpha_decay) == ("aepilco", "auto", "info-gain",
+                                                                 None)
+    assert make_config("double_pendulum", "aepilco-norm-auto", 0).exploration == "normalised"
+    f = make_config("pendubot", "aepilco-info@0.02", 0)
+    assert (f.alpha, f.exploration) == (0.02, "info-gain")
+    assert make_config("cartpole", "pilco", 0).exploration == "paper"
+    for bad in ("aepilco-info", "aepilco-norm", "aepilco-info-auto@0.1"):
+        with pytest.raises(ValueError):
+            parse_method(bad)
+
+
 def test_figure3_sweep_names():
     e = make_config("double_pendulum", "aepilco-fixed-literal@0.0015", 2)
     assert (e.alpha, e.literal_sign, e.alpha_decay, e.n_centres) == (0.0015, True, None, 100)

@@ -22,7 +22,8 @@ class RunRow:
     system: str  # system name, a key of configs.SYSTEMS
     method: str  # method folder name, e.g. "aepilco-fixed" or "aepilco-fixed@0.05"
     seed: int  # the run's seed (shared across methods: comparisons are paired)
-    alpha: float  # exploration weight alpha_0 from the config; 0.0 for PILCO
+    alpha: float  # exploration weight alpha_0 from the config (alpha 'auto': the median of
+    # the weights it chose); 0.0 for PILCO
     alpha_decay: float | None  # omega of the decaying schedule; None for a fixed alpha
     literal_sign: bool  # Eq. 12 as printed (+ alpha sum ln|Sigma|) instead of rewarding entropy
     budget: int  # controlled trials the config allows
@@ -66,7 +67,7 @@ def collect(root: Path) -> list[RunRow]:
                 tail = SYSTEMS[system].tail_steps
                 rows.append(RunRow(
                     system=system, method=method, seed=cfg.seed,
-                    alpha=cfg.alpha if cfg.method == "aepilco" else 0.0,
+                    alpha=_alpha(cfg, ctrl),
                     alpha_decay=cfg.alpha_decay, literal_sign=cfg.literal_sign,
                     budget=cfg.trials, trials_done=recs[-1].trial,
                     complete=cfg.finished(recs),
@@ -140,3 +141,12 @@ def present_methods(rows: list[RunRow]) -> list[str]:
         if r.method not in seen:
             seen.append(r.method)
     return seen
+
+
+def _alpha(cfg, ctrl) -> float:
+    """alpha_0 of a run: 0 for PILCO, the config's, or for 'auto' the median weight used."""
+    if cfg.method != "aepilco":
+        return 0.0
+    if cfg.alpha_auto:
+        return float(np.median([r.alpha for r in ctrl])) if ctrl else float("nan")
+    return cfg.alpha
