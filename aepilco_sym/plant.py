@@ -5,6 +5,9 @@ Shapes: D0 = problem.n_state, U = problem.n_actions, T = n_steps.
 * ``step(problem, x, u)`` -> next true state (D0,) after one control interval dt.
 * ``simulate(problem, x0, policy_fn, n_steps, rng)`` -> ``Rollout``; the policy sees the noisy
   observation, the recorded cost is that of the true state (scenarios.md, "Conventions").
+* ``simulator(problem)`` -> the built-in rollout source ``collect(policy_fn, n_steps, rng)``:
+  x0 ~ N(mu0, S0) from rng, then ``simulate`` (learning.learn's default; a Gymnasium env is
+  the other source, envs.env_rollouts).
 * ``random_policy(problem, rng)`` -> policy drawing actions uniformly in [-u_max, u_max].
 
 The integrator is CasADi's CVODES with tight tolerances, built once per problem and cached.
@@ -70,6 +73,10 @@ def integrator(problem: Problem) -> ca.Function:
     """The cached CasADi integrator over one dt: inputs x0 (D0,), p = u (U,); output xf (D0,)."""
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem, got {type(problem).__name__}")
+    if problem.ode is None:
+        raise ValueError(f"Problem {problem.name!r} has no ODE (ode=None), so the built-in "
+                         "plant cannot simulate it; learn it through a Gymnasium environment "
+                         "(aepilco run --env ID, README 'Gymnasium')")
     return _integrator(problem, problem.ode)
 
 
@@ -129,6 +136,26 @@ def simulate(
     return Rollout(x_true=x_true, x_obs=x_obs, u=u_all, cost=problem.cost(x_true))
 
 
+#: collect(policy_fn, n_steps, rng) -> Rollout of n_steps steps: a rollout source, which draws
+#: the start state itself (from rng or its own generator).
+Collect = Callable[[PolicyFn, int, np.random.Generator], Rollout]
+
+
+def simulator(problem: Problem, obs_noise_std: float = 0.01) -> Collect:
+    """The built-in rollout source: x0 = rng.multivariate_normal(mu0, S0) (D0,), then
+    ``simulate(problem, x0, policy_fn, n_steps, rng, obs_noise_std)``. A problem without an
+    ODE is refused here, before any rollout."""
+    integrator(problem)
+
+    def collect(policy_fn: PolicyFn, n_steps: int, rng: np.random.Generator) -> Rollout:
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        x0 = rng.multivariate_normal(problem.m0, problem.S0)
+        return simulate(problem, x0, policy_fn, n_steps, rng, obs_noise_std)
+
+    return collect
+
+
 def random_policy(problem: Problem, rng: np.random.Generator) -> PolicyFn:
     """policy_fn(x_obs, t) -> action (U,) uniform in [-u_max, u_max], drawn afresh each call."""
     if not isinstance(problem, Problem):
@@ -143,4 +170,5 @@ def random_policy(problem: Problem, rng: np.random.Generator) -> PolicyFn:
     return policy_fn
 
 
-__all__ = ["Rollout", "integrator", "random_policy", "simulate", "step"]
+__all__ = ["Collect", "Rollout", "integrator", "random_policy", "simulate", "simulator",
+           "step"]

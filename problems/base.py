@@ -46,8 +46,10 @@ class Problem:
     cost_widths: tuple[float, ...]
     n_centres: int
     n_inducing: int
-    #: ode(x, u) -> xdot with casadi operations only, so it works on SX, MX and DM alike.
-    ode: Callable = field(compare=False, repr=False)
+    #: ode(x, u) -> xdot with casadi operations only, so it works on SX, MX and DM alike;
+    #: None: no model of the plant, so the system is learnt only through a Gymnasium
+    #: environment (README, "Gymnasium"), and plant.simulate refuses it.
+    ode: Callable | None = field(compare=False, repr=False)
     #: energy(x) -> total mechanical energy (None where not meaningful).
     energy: Callable | None = field(default=None, compare=False, repr=False)
     #: physical constants, for display and provenance only.
@@ -201,11 +203,10 @@ def _check(p: Problem) -> None:
     _floats(p, "cost_widths", ("n",), 0.0, strict=True)
     object.__setattr__(p, "n_centres", integer(p.n_centres, f"{where} n_centres"))
     object.__setattr__(p, "n_inducing", integer(p.n_inducing, f"{where} n_inducing"))
-    for name, optional in (("ode", False), ("energy", True), ("draw", True)):
+    for name in ("ode", "energy", "draw"):
         f = getattr(p, name)
-        if not (callable(f) or (optional and f is None)):
-            raise ValueError(f"{where} {name} must be a function"
-                             f"{' or None' if optional else ''}, got {f!r}")
+        if not (f is None or callable(f)):
+            raise ValueError(f"{where} {name} must be a function or None, got {f!r}")
     try:
         consts = tuple((str(k), finite_scalar(v, f"{where} constant {k!r}"))
                        for k, v in p.constants)

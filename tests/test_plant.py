@@ -141,3 +141,24 @@ def test_bad_inputs_raise_value_error():
         plant.step("cartpole", p.m0, [0.0])
     with pytest.raises(ValueError, match="rng"):
         plant.random_policy(p, 42)
+
+
+def test_a_problem_without_an_ode_is_refused_by_name():
+    import dataclasses
+
+    p = dataclasses.replace(get_problem("cartpole"), name="measured", ode=None)
+    rng = np.random.default_rng(0)
+    for call in (lambda: plant.simulate(p, p.m0, zero_policy(p), 5, rng),
+                 lambda: plant.step(p, p.m0, [0.0]), lambda: plant.simulator(p)):
+        with pytest.raises(ValueError, match="Problem 'measured' has no ODE.*--env"):
+            call()
+
+
+def test_the_simulator_draws_the_start_state_first():
+    p = get_problem("cartpole")
+    roll = plant.simulator(p)(zero_policy(p), 5, np.random.default_rng(4))
+    rng = np.random.default_rng(4)
+    ref = plant.simulate(p, rng.multivariate_normal(p.m0, p.S0), zero_policy(p), 5, rng)
+    assert np.array_equal(roll.x_obs, ref.x_obs) and np.array_equal(roll.x_true, ref.x_true)
+    with pytest.raises(ValueError, match="rng must be a numpy.random.Generator"):
+        plant.simulator(p)(zero_policy(p), 5, 0)

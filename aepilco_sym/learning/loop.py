@@ -2,9 +2,12 @@
 train the GP on all data -> optimise the policy on J -> run it on the true plant -> add data.
 
 The loop yields one ``TrialRecord`` per finished trial and neither prints nor writes files:
-the command line and runs/ do that. Every trial draws its random numbers from its own
-generator, ``default_rng([seed, trial])``, so a run resumed from saved records gives the same
-numbers as an uninterrupted one.
+the command line and runs/ do that. Rollouts come from a rollout source ``collect(policy_fn,
+n_steps, rng)`` (plant.Collect): by default the built-in plant from the problem's start
+distribution (plant.simulator), or any other, such as a Gymnasium environment
+(envs.env_rollouts; this layer does not import gymnasium). Every trial draws its random
+numbers from its own generator, ``default_rng([seed, trial])``, so a run resumed from saved
+records gives the same numbers as an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from ..codegen.compiled import CompiledObjective
 from ..gp.model import fit_gp
 from ..gp.settings import GPTrainSettings
 from ..objective.numeric import make_objective
-from ..plant import Rollout, random_policy, simulate
+from ..plant import Collect, Rollout, random_policy, simulator
 from ..policy.make import actions, make_policy
 from ..problems.base import Problem
 from .config import LearnerConfig
@@ -37,22 +40,44 @@ def data_from_rollouts(problem: Problem, rollouts: Sequence[Rollout]):
     return np.concatenate(X), np.concatenate(Y)
 
 
+def _checked(roll, p: Problem, H: int) -> Rollout:
+    """The rollout source's result, if it is a Rollout of H steps of p's sizes."""
+    want = {"x_true": (H + 1, p.n_state), "x_obs": (H + 1, p.n_state), "u": (H, p.n_actions),
+            "cost": (H + 1,)}
+    if not isinstance(roll, Rollout):
+        raise ValueError(f"the rollout source returned {type(roll).__name__}, not a Rollout")
+    got = {k: np.shape(getattr(roll, k)) for k in want}
+    bad = [k for k in want if got[k] != want[k]]
+    if bad:
+        raise ValueError(f"the rollout source returned a Rollout with shapes "
+                         f"{ {k: got[k] for k in bad} }, expected { {k: want[k] for k in bad} } "
+                         f"for {H} steps of {p.name!r}")
+    return roll
+
+
 def _nan_vec(n: int) -> np.ndarray:
     return np.full(n, np.nan)
 
 
 def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord] = (),
-          progress: Callable[[int, int, float], None] | None = None) -> Iterator[TrialRecord]:
+          progress: Callable[[int, int, float], None] | None = None,
+          collect: Collect | None = None) -> Iterator[TrialRecord]:
     """Learn to control ``problem`` with ``config`` (or continue after ``history``); yields
     one record per trial.
 
-    ``progress(trial, n_eval, best_J)`` is called during policy optimisation.
+    ``progress(trial, n_eval, best_J)`` is called during policy optimisation. ``collect``
+    (policy_fn, n_steps, rng) -> Rollout runs every rollout, each with the trial's generator
+    (None: plant.simulator(problem), which needs the problem's ODE).
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem, got {problem!r}")
     if not isinstance(config, LearnerConfig):
         raise ValueError(f"config must be a LearnerConfig, got {config!r}")
     p = problem
+    collect = simulator(p) if collect is None else collect
+    if not callable(collect):
+        raise ValueError(f"collect must be callable (policy_fn, n_steps, rng) -> Rollout, got "
+                         f"{collect!r}")
     rule = config.success_rule()
     config.alpha_0(p.default_alpha)  # an AEPILCO run without a weight fails here, not later
     H = p.horizon
@@ -62,7 +87,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
     if not history:
         rng = np.random.default_rng([config.seed, 0])
         t = time.perf_counter()
-        rolls = [simulate(p, rng.multivariate_normal(p.m0, p.S0), random_policy(p, rng), H, rng)
+        rolls = [_checked(collect(random_policy(p, rng), H, rng), p, H)
                  for _ in range(config.n_random)]
         nan = _nan_vec(H)
         rec = TrialRecord(0, 0, 0.0, 0.0, 0.0, time.perf_counter() - t, "random", 0, 0,
@@ -104,7 +129,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         def act(x_obs, _t, theta=theta, pol=obj.policy):
             return actions(p, pol, theta, x_obs)[0]
 
-        roll = simulate(p, rng.multivariate_normal(p.m0, p.S0), act, H, rng)
+        roll = _checked(collect(act, H, rng), p, H)
         t_roll = time.perf_counter() - t
         real = roll.cost[1:]
         hyp, Xu = gp.hyp, (gp.X if gp.sparse else None)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from aepilco_sym.learning import LearnerConfig, SuccessRule, learn, trials_to_success
+from aepilco_sym.plant import simulator
 from aepilco_sym.problems import CARTPOLE
 
 
@@ -117,3 +118,50 @@ def test_learns_cartpole_swing_up_a_little():
     random_cost = recs[0].real_cost.sum()
     best = min(r.real_cost.sum() for r in recs[1:])
     assert best < 0.7 * random_cost
+
+
+def test_learn_takes_a_rollout_source():
+    """Every rollout comes from ``collect`` with the trial's generator; the default source
+    gives the same numbers as plant.simulator, which draws x0 from that generator first."""
+    calls = []
+
+    def collect(policy_fn, n_steps, rng):
+        roll = simulator(CARTPOLE)(policy_fn, n_steps, rng)
+        calls.append((n_steps, roll))
+        return roll
+
+    cfg = LearnerConfig(trials=1, max_iter=3, n_centres=5, gp_max_iter=20, seed=3)
+    mine, default = list(learn(CARTPOLE, cfg, collect=collect)), list(learn(CARTPOLE, cfg))
+    assert [n for n, _ in calls] == [40, 40]
+    assert [r.rollouts[0] for r in mine] == [roll for _, roll in calls]
+    for a, b in zip(mine, default, strict=True):
+        assert np.array_equal(a.rollouts[0].x_obs, b.rollouts[0].x_obs)
+        assert np.array_equal(a.real_cost, b.real_cost)
+    assert np.array_equal(mine[1].theta, default[1].theta)
+
+
+def test_a_bad_rollout_source_is_named():
+    with pytest.raises(ValueError, match="collect must be callable"):
+        next(learn(CARTPOLE, LearnerConfig(), collect=3))
+    with pytest.raises(ValueError, match="returned list, not a Rollout"):
+        next(learn(CARTPOLE, LearnerConfig(), collect=lambda f, n, rng: []))
+
+    def short(policy_fn, n_steps, rng):
+        return simulator(CARTPOLE)(policy_fn, n_steps - 1, rng)
+
+    with pytest.raises(ValueError, match=r"'u': \(39, 1\).*expected \{.*'u': \(40, 1\)"):
+        next(learn(CARTPOLE, LearnerConfig(), collect=short))
+
+
+def test_a_problem_without_an_ode_needs_a_rollout_source():
+    no_ode = dataclasses.replace(CARTPOLE, name="measured", ode=None)
+    with pytest.raises(ValueError, match="'measured' has no ODE"):
+        next(learn(no_ode, LearnerConfig()))
+    rolls = []
+
+    def collect(policy_fn, n_steps, rng):  # the plant stands in for a real one
+        rolls.append(simulator(CARTPOLE)(policy_fn, n_steps, rng))
+        return rolls[-1]
+
+    rec = next(learn(no_ode, LearnerConfig(), collect=collect))
+    assert rec.rollouts == rolls

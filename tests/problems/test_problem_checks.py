@@ -34,7 +34,7 @@ from aepilco_sym.problems import CARTPOLE, PROBLEMS, Problem, load_problem
     ({"cost_widths": ()}, "cost_widths is empty"),
     ({"constants": (("g", math.nan),)}, "constant 'g' must be finite"),
     ({"n_centres": 0}, "n_centres must be an integer >= 1"),
-    ({"ode": None}, "ode must be a function"),
+    ({"ode": 3}, "ode must be a function or None"),
     ({"draw": 3}, "draw must be a function or None"),
     ({"default_alpha": math.nan}, "default_alpha must be finite"),
     ({"state_names": ()}, "state_names must be a non-empty sequence of strings"),
