@@ -1,6 +1,7 @@
 """The package's layers import one way, and nothing imports in a circle (eager or deferred):
 util, native -> problems -> blocks -> gp, policy, plant -> objective -> codegen -> learning ->
-runs -> cli. Imports inside functions count: they must not dodge a circle either."""
+envs -> runs -> cli. Imports inside functions count: they must not dodge a circle either.
+Only envs imports gymnasium (an optional dependency)."""
 
 from __future__ import annotations
 
@@ -12,8 +13,10 @@ import aepilco_sym
 ROOT = Path(aepilco_sym.__file__).parent
 #: rank of each top-level part; a module may import only parts of its own rank or lower
 LAYERS = {"util": 0, "native": 0, "_version": 0, "problems": 1, "blocks": 2, "gp": 3,
-          "policy": 3, "plant": 3, "objective": 4, "codegen": 5, "learning": 6, "runs": 7,
-          "cli": 8}
+          "policy": 3, "plant": 3, "objective": 4, "codegen": 5, "learning": 6, "envs": 7,
+          "runs": 8, "cli": 9}
+#: third-party packages only one layer may import: package -> that layer
+OPTIONAL = {"gymnasium": "envs"}
 MAX_LINES = 400
 
 
@@ -47,6 +50,17 @@ def _imports(name: str, path: Path, mods: dict) -> set[str]:
     return out
 
 
+def _external(path: Path) -> set[str]:
+    """Top-level names of the absolute imports in ``path`` (at any depth)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
 def _part(module: str) -> str | None:
     parts = module.split(".")
     return parts[1] if len(parts) > 1 else None
@@ -65,6 +79,13 @@ def test_layers_import_one_way():
             if dst is None or LAYERS[dst] > LAYERS[src]:
                 bad.append(f"{name} -> {target}")
     assert not bad, "imports against the layer order:\n" + "\n".join(sorted(bad))
+
+
+def test_optional_packages_stay_in_their_layer():
+    bad = [f"{name} imports {pkg}" for name, path in _modules().items()
+           for pkg, layer in OPTIONAL.items()
+           if pkg in _external(path) and _part(name) != layer]
+    assert not bad, bad
 
 
 def test_no_import_cycles():
@@ -104,3 +125,5 @@ def test_the_checks_can_fail():
             "aepilco_sym.codegen.compiled"} <= loop
     runner = _imports("aepilco_sym.runs.runner", mods["aepilco_sym.runs.runner"], mods)
     assert "aepilco_sym.problems" in runner
+    assert "gymnasium" in _external(mods["aepilco_sym.envs.problem_env"])
+    assert "gymnasium" not in _external(mods["aepilco_sym.learning.loop"])
