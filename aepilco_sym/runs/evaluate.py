@@ -2,7 +2,8 @@
 
 ``evaluate_policy`` draws ``n_starts`` start states from the system's start distribution
 N(mu0, S0), runs the deterministic policy on the true plant (observation noise as in
-learning) and applies the run's success rule to each rollout. ``evaluate_run`` does that for
+learning; or on the run's rollout source, such as its Gymnasium environment) and applies the
+run's success rule to each rollout. ``evaluate_run`` does that for
 the last (or a chosen) trial of a run folder and writes eval.json and eval.png beside it.
 """
 
@@ -15,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..learning.config import SuccessRule
-from ..plant import simulate
+from ..plant import Collect, simulator
 from ..policy.make import actions
 from ..problems.base import Problem
 from ..util.validate import integer
@@ -47,10 +48,13 @@ class Evaluation:
 
 
 def evaluate_policy(problem: Problem, policy, theta, rule: SuccessRule, *, n_starts: int = 100,
-                    seed: int = 0, trial: int = -1) -> Evaluation:
+                    seed: int = 0, trial: int = -1, collect: Collect | None = None
+                    ) -> Evaluation:
     """Run ``policy`` (parameters theta) from n_starts states x0 ~ N(mu0, S0); the random
-    numbers come from default_rng([seed, 1_000_003]), apart from the learner's."""
+    numbers come from default_rng([seed, 1_000_003]), apart from the learner's. ``collect``:
+    the rollout source (None: plant.simulator(problem))."""
     n_starts = integer(n_starts, "n_starts")
+    collect = simulator(problem) if collect is None else collect
     rng = np.random.default_rng([integer(seed, "seed", 0), 1_000_003])
     theta = np.asarray(theta, float)
 
@@ -59,22 +63,22 @@ def evaluate_policy(problem: Problem, policy, theta, rule: SuccessRule, *, n_sta
 
     costs, ok = [], []
     for _ in range(n_starts):
-        r = simulate(problem, rng.multivariate_normal(problem.m0, problem.S0), act,
-                     problem.horizon, rng)
+        r = collect(act, problem.horizon, rng)
         costs.append(r.cost[1:])
         ok.append(rule(r.cost[1:]))
     return Evaluation(trial, n_starts, seed, np.array(ok), np.array(costs))
 
 
 def evaluate_run(run_dir, *, n_starts: int = 100, trial: int | None = None, seed: int = 0,
-                 problem: Problem | None = None, plot: bool = True) -> Evaluation:
-    """Evaluate the last (or ``trial``'s) policy of a run folder; writes eval.json (and
-    eval.png) there."""
+                 problem: Problem | None = None, plot: bool = True,
+                 collect: Collect | None = None) -> Evaluation:
+    """Evaluate the last (or ``trial``'s) policy of a run folder on ``collect`` (None: the
+    built-in plant); writes eval.json (and eval.png) there."""
     run_dir = Path(run_dir)
     rp = load_run_policy(run_dir, trial, problem)
     rule = read_run(run_dir).config.success_rule()
     ev = evaluate_policy(rp.problem, rp.policy, rp.theta, rule, n_starts=n_starts, seed=seed,
-                         trial=rp.trial)
+                         trial=rp.trial, collect=collect)
     atomic_write(run_dir / EVAL, json.dumps(ev.summary(), indent=2).encode())
     if plot:
         plot_evaluation(ev, rp.problem, run_dir / "eval.png")

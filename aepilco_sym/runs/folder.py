@@ -4,7 +4,8 @@ and is moved into place with os.replace, so a crash or Ctrl-C never leaves a hal
 a trial counts as finished once its line is in trials.jsonl (written after its .npz).
 
 config.json holds the system (its name, and the spec that loads it again: a built-in name,
-FILE.py:NAME or module:NAME), the LearnerConfig, package versions and the git commit.
+FILE.py:NAME or module:NAME), the Gymnasium environment id the run learns through (null: the
+built-in plant), the LearnerConfig, package versions and the git commit.
 ``read_run`` is the one reader of it.
 """
 
@@ -106,6 +107,7 @@ class SavedRun:
     config: LearnerConfig
     versions: dict
     git_commit: str | None
+    env: str | None = None  # the Gymnasium id the run learns through; None: the built-in plant
 
     def load_problem(self) -> Problem:
         """The run's system, loaded from ``problem_source`` and checked against the settings
@@ -152,16 +154,21 @@ def read_run(out: Path) -> SavedRun:
         raise RunFolderError(f"{out}: no readable aepilco run there ({path}: {exc})") from None
     if not isinstance(problem, str):
         raise RunFolderError(f"{path} names no system")
+    env = payload.get("env")
+    if env is not None and not isinstance(env, str):
+        raise RunFolderError(f"{path}: env must be a Gymnasium id or null, got {env!r}")
     return SavedRun(problem, source, payload.get("problem_settings"), config,
-                    payload.get("versions", {}), payload.get("git_commit"))
+                    payload.get("versions", {}), payload.get("git_commit"), env)
 
 
-def check_run(out: Path, problem: Problem, config: LearnerConfig) -> None:
+def check_run(out: Path, problem: Problem, config: LearnerConfig,
+              env_id: str | None = None) -> None:
     """Raise RunFolderError unless ``out`` is free for this run or holds this run.
 
-    A folder with another system or another configuration (any setting but the number of
-    trials or ``stop_after_success`` differs: those only say when the run ends) is refused with
-    the differences named. Touches nothing.
+    A folder with another system, another environment (``env_id``; None: the built-in plant)
+    or another configuration (any setting but the number of trials or ``stop_after_success``
+    differs: those only say when the run ends) is refused with the differences named.
+    Touches nothing.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -171,6 +178,9 @@ def check_run(out: Path, problem: Problem, config: LearnerConfig) -> None:
         if old.problem != problem.name:
             raise RunFolderError(f"{out} holds a run of {old.problem!r}, not "
                                  f"{problem.name!r}; choose another --out")
+        if old.env != env_id:
+            raise RunFolderError(f"{out} holds a run on {_plant(old.env)}, not on "
+                                 f"{_plant(env_id)}; choose another --out")
         a, b = old.config.to_dict(), config.to_dict()
         diff = sorted(k for k in a if k not in _ENDING and a[k] != b[k])
         if diff:
@@ -180,16 +190,22 @@ def check_run(out: Path, problem: Problem, config: LearnerConfig) -> None:
         raise RunFolderError(f"--out {out} is not empty and holds no aepilco run")
 
 
-def open_run(out: Path, problem: Problem, config: LearnerConfig) -> list[TrialRecord]:
+def _plant(env_id: str | None) -> str:
+    return "the built-in plant" if env_id is None else f"the environment {env_id}"
+
+
+def open_run(out: Path, problem: Problem, config: LearnerConfig,
+             env_id: str | None = None) -> list[TrialRecord]:
     """Prepare ``out`` for this run (check_run, then create it and write config.json);
     return the trials already finished there, read before anything is written.
     A process that goes on to run the trials calls this while holding ``run_lock(out)``."""
     out = Path(out)
-    check_run(out, problem, config)
+    check_run(out, problem, config, env_id)
     done = load_trials(out) if out.is_dir() else []
     out.mkdir(parents=True, exist_ok=True)
     payload = {"problem": problem.name, "problem_source": problem_source(problem),
-               "problem_settings": problem.settings(), "config": config.to_dict(),
+               "problem_settings": problem.settings(), "env": env_id,
+               "config": config.to_dict(),
                "versions": versions(), "git_commit": git_commit()}
     atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())
     return done

@@ -11,6 +11,7 @@ from pathlib import Path
 from ..learning.config import LearnerConfig
 from ..learning.loop import learn
 from ..learning.records import TrialRecord, trials_to_success
+from ..plant import Collect
 from ..problems import load_problem
 from ..problems.base import Problem
 from . import folder
@@ -21,14 +22,25 @@ from .plots import animate_rollout, plot_cost, plot_learning_curve, plot_states
 def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: bool = True,
                   progress: Callable | None = None,
                   on_record: Callable[[TrialRecord], None] | None = None,
-                  eval_starts: int = 0) -> list[TrialRecord]:
+                  eval_starts: int = 0, collect: Collect | None = None,
+                  env_id: str | None = None) -> list[TrialRecord]:
     """Continue (or start) the run of ``config`` on ``problem`` in ``out``; every finished
     trial is saved before the next one starts. Once the run is finished, its final policy is
     evaluated from ``eval_starts`` start states (eval.json, eval.png; 0: not). Returns all
     records. Raises folder.RunFolderError when ``out`` holds another run, cannot be created,
-    or another process is running it (RunBusyError)."""
+    or another process is running it (RunBusyError).
+
+    ``collect``: the rollout source of learning and evaluation (None: the built-in plant);
+    with it, ``env_id`` is the Gymnasium id of its environment, which config.json records
+    so that ``aepilco run --resume`` rebuilds it (envs.env_rollouts(make_env(env_id)))."""
     out = Path(out)
-    folder.check_run(out, problem, config)  # refuse before creating anything
+    if (collect is None) != (env_id is None):
+        raise ValueError("run_to_folder takes collect and env_id together (the rollout "
+                         f"source and the Gymnasium id config.json records), got "
+                         f"collect={collect!r}, env_id={env_id!r}")
+    if env_id is not None and (not isinstance(env_id, str) or not env_id):
+        raise ValueError(f"env_id must be a Gymnasium id, got {env_id!r}")
+    folder.check_run(out, problem, config, env_id)  # refuse before creating anything
     config.alpha_0(problem.default_alpha)  # an AEPILCO run without a weight: before, too
     created = not out.exists()
     try:
@@ -38,10 +50,12 @@ def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: 
                                     f"{exc.strerror or exc}") from None
     try:
         with folder.run_lock(out):  # config and trials are written and read under the lock
-            records = folder.open_run(out, problem, config)  # refuses before it writes
-            records = _continue(problem, config, out, records, plots, progress, on_record)
+            records = folder.open_run(out, problem, config, env_id)  # refuses before writing
+            records = _continue(problem, config, out, records, plots, progress, on_record,
+                                collect)
             if eval_starts and config.finished(records) and _eval_trial(out) != records[-1].trial:
-                evaluate_run(out, n_starts=eval_starts, problem=problem, plot=plots)
+                evaluate_run(out, n_starts=eval_starts, problem=problem, plot=plots,
+                             collect=collect)
             return records
     except BaseException:
         if created:
@@ -49,10 +63,11 @@ def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: 
         raise
 
 
-def _continue(problem, config, out, records, plots, progress, on_record
+def _continue(problem, config, out, records, plots, progress, on_record, collect
               ) -> list[TrialRecord]:
     """Learn on after ``records`` (read from ``out`` under its lock), saving each trial."""
-    for rec in learn(problem, config, history=list(records), progress=progress):
+    for rec in learn(problem, config, history=list(records), progress=progress,
+                     collect=collect):
         folder.save_trial(out, rec)
         records.append(rec)
         if on_record is not None:

@@ -84,8 +84,8 @@ def test_ctrl_c_exits_130_and_rerun_continues(tmp_path, monkeypatch, capsys):
 
     real_learn = runner.learn
 
-    def interrupted(problem, config, history=(), progress=None):
-        gen = real_learn(problem, config, history=history, progress=progress)
+    def interrupted(problem, config, history=(), progress=None, collect=None):
+        gen = real_learn(problem, config, history=history, progress=progress, collect=collect)
         yield next(gen)
         yield next(gen)
         raise KeyboardInterrupt

@@ -56,8 +56,8 @@ def test_a_finished_run_evaluates_its_final_policy(tmp_path, capsys):
 def test_an_unfinished_run_is_not_evaluated(tmp_path, monkeypatch):
     real_learn = runner.learn
 
-    def one_trial(problem, config, history=(), progress=None):
-        gen = real_learn(problem, config, history=history, progress=progress)
+    def one_trial(problem, config, history=(), progress=None, collect=None):
+        gen = real_learn(problem, config, history=history, progress=progress, collect=collect)
         yield next(gen)
         yield next(gen)
 

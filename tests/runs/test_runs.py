@@ -133,8 +133,8 @@ def test_a_run_in_use_is_refused(tmp_path):
 def test_ctrl_c_keeps_finished_trials(tmp_path, monkeypatch):
     real_learn = runner.learn
 
-    def interrupted(problem, config, history=(), progress=None):
-        gen = real_learn(problem, config, history=history, progress=progress)
+    def interrupted(problem, config, history=(), progress=None, collect=None):
+        gen = real_learn(problem, config, history=history, progress=progress, collect=collect)
         yield next(gen)  # the random rollouts finish
         yield next(gen)  # trial 1 finishes
         raise KeyboardInterrupt
@@ -150,7 +150,7 @@ def test_ctrl_c_keeps_finished_trials(tmp_path, monkeypatch):
 
 
 def test_a_run_that_fails_at_once_leaves_no_folder(tmp_path, monkeypatch):
-    def broken(problem, config, history=(), progress=None):
+    def broken(problem, config, history=(), progress=None, collect=None):
         raise RuntimeError("boom")
         yield
 
@@ -192,3 +192,24 @@ def _pendubot_like(rec):
     r = rec.rollouts[-1]
     x = np.column_stack([r.x_true[:, 2], r.x_true[:, 2], r.x_true[:, 3], -r.x_true[:, 3]])
     return dataclasses.replace(rec, rollouts=[dataclasses.replace(r, x_true=x)])
+
+
+def test_the_rollout_source_is_part_of_the_run(tmp_path):
+    from aepilco_sym.plant import simulator
+
+    out, cfg = tmp_path / "run", LearnerConfig(trials=1, **FAST)
+    collect = simulator(CARTPOLE)  # any source; the folder records the id it is given
+    for kwargs in ({"collect": collect}, {"env_id": "some/Env-v0"},
+                   {"collect": collect, "env_id": ""}):
+        with pytest.raises(ValueError, match="collect and env_id together|env_id must be"):
+            runner.run_to_folder(CARTPOLE, cfg, out, plots=False, **kwargs)
+    assert not out.exists()
+    runner.run_to_folder(CARTPOLE, cfg, out, plots=False, collect=collect,
+                         env_id="some/Env-v0")
+    assert folder.read_run(out).env == "some/Env-v0"
+    folder.check_run(out, CARTPOLE, cfg, "some/Env-v0")  # the same run: free to continue
+    with pytest.raises(folder.RunFolderError, match="holds a run on the environment "
+                       "some/Env-v0, not on the built-in plant"):
+        folder.check_run(out, CARTPOLE, cfg)
+    with pytest.raises(folder.RunFolderError, match="not on the environment other/Env-v0"):
+        folder.check_run(out, CARTPOLE, cfg, "other/Env-v0")
