@@ -2,7 +2,8 @@
 
 Layers, each importing only those before it (README, "Layout"):
 util, native -> problems -> blocks -> gp, policy, plant -> objective -> codegen -> learning ->
-runs -> cli. This module re-exports the names most users need.
+envs -> runs -> cli. This module re-exports the names most users need; it does not import
+envs (the Gymnasium environments, which need the optional gymnasium).
 """
 
 from ._version import __version__

@@ -6,8 +6,9 @@ import argparse
 from pathlib import Path
 
 from ..runs.evaluate import evaluate_run
-from ..runs.folder import RunFolderError
+from ..runs.folder import RunFolderError, read_run
 from .args import int_at_least
+from .env import env_source
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -24,8 +25,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def cmd_eval(a, ap) -> int:
     try:
+        saved = read_run(a.run_dir)
+        problem, collect = None, None
+        if saved.env is not None:  # the run learnt through an environment: evaluate on it
+            problem, collect = env_source(saved.env, saved.load_problem())
         ev = evaluate_run(a.run_dir, n_starts=a.starts, trial=a.trial, seed=a.seed,
-                          plot=not a.no_plots)
+                          plot=not a.no_plots, problem=problem, collect=collect)
     except (ValueError, RunFolderError) as exc:
         ap.error(str(exc))
     print(f"{a.run_dir}: the policy of trial {ev.trial} succeeds from {int(ev.success.sum())} "

@@ -21,6 +21,7 @@ from ..runs import folder
 from ..runs.evaluate import EVAL
 from ..runs.runner import run_to_folder
 from .args import finite, int_at_least
+from .env import env_source
 
 #: Options a resumed run may change: they only say when the run ends.
 RESUMABLE = ("trials", "stop_after_success")
@@ -29,12 +30,18 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "trials", "seed",
             "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
             "n_centres", "backend", "c_objective")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
-               "FILE.py:NAME or module:NAME")
+               "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
+               "environment; none for aepilco's own)")
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="learn a controller on one system")
     run.add_argument("system", nargs="?", help=SYSTEM_HELP + " (not needed with --resume)")
+    run.add_argument("--env", default=None, metavar="ID",
+                     help="learn through this Gymnasium environment instead of the built-in "
+                     "plant (needs gymnasium: pip install 'aepilco-sym[gym]'): one of "
+                     "aepilco's own (aepilco/CartPoleSwingUp-v0, ...) or any registered id, "
+                     "module:id included, with SYSTEM stating its Problem")
     # option defaults are None: LearnerConfig's defaults apply, and --resume can tell what
     # was given
     run.add_argument("--method", choices=METHODS, help="default pilco")
@@ -92,33 +99,46 @@ def _given(a, name: str) -> bool:
 
 
 def _new_run(a, ap):
-    if a.system is None:
-        ap.error("run: give a system (or --resume DIR)")
+    """(problem, config, out, env id, rollout source) of a new run (or of one to continue
+    in --out)."""
+    if a.system is None and a.env is None:
+        ap.error("run: give a system (or --env ID, or --resume DIR)")
+    collect = None
     try:
-        problem = load_problem(a.system)
         config = LearnerConfig(**{k: getattr(a, k) for k in SETTINGS if _given(a, k)})
+        problem = load_problem(a.system) if a.system else None
+        if a.env is not None:
+            problem, collect = env_source(a.env, problem)
         config.alpha_0(problem.default_alpha)
     except ValueError as exc:
         ap.error(str(exc))
-    out = a.out or Path("runs") / f"{problem.name}-{config.method}-seed{config.seed}"
-    return problem, config, out
+    if collect is None and problem.ode is None:
+        ap.error(f"system {problem.name!r} has no ODE (ode=None), so the built-in plant "
+                 f"cannot run it; learn it through its environment: aepilco run --env ID "
+                 f"{a.system}")
+    tag = "" if a.env is None else "-env"
+    out = a.out or Path("runs") / f"{problem.name}{tag}-{config.method}-seed{config.seed}"
+    return problem, config, out, a.env, collect
 
 
 def _resumed_run(a, ap):
     """The folder's own system and settings; only RESUMABLE options may be given."""
-    given = [k for k in (*SETTINGS, "out") if k not in RESUMABLE and _given(a, k)]
+    given = [k for k in (*SETTINGS, "out", "env") if k not in RESUMABLE and _given(a, k)]
     if given:
         ap.error("--resume continues the run with its own settings; only --trials and "
                  f"--stop-after-success may be given, not --{given[0].replace('_', '-')}")
+    collect = None
     try:
         saved = folder.read_run(a.resume)
         problem = load_problem(a.system) if a.system else saved.load_problem()
+        if saved.env is not None:  # the environment it learnt through, made again
+            problem, collect = env_source(saved.env, problem)
     except (folder.RunFolderError, ValueError) as exc:
         ap.error(f"--resume {a.resume}: {exc}")
     if problem.name != saved.problem:
         ap.error(f"--resume {a.resume} holds a {saved.problem} run, not {problem.name}")
     changes = {k: getattr(a, k) for k in RESUMABLE if _given(a, k)}
-    return problem, dataclasses.replace(saved.config, **changes), a.resume
+    return problem, dataclasses.replace(saved.config, **changes), a.resume, saved.env, collect
 
 
 def _summary_line(rec: TrialRecord) -> str:
@@ -150,16 +170,19 @@ def final_summary(records: list[TrialRecord], dt: float) -> str:
 
 
 def cmd_run(a, ap) -> int:
-    problem, config, out = _resumed_run(a, ap) if a.resume is not None else _new_run(a, ap)
+    problem, config, out, env_id, collect = (_resumed_run(a, ap) if a.resume is not None
+                                             else _new_run(a, ap))
     try:
-        folder.check_run(out, problem, config)  # run_to_folder writes the folder, locked
+        folder.check_run(out, problem, config, env_id)  # run_to_folder writes it, locked
     except folder.RunFolderError as exc:
         ap.error(str(exc))
     history = folder.load_trials(out) if out.is_dir() else []
     if history:
         print(f"{out}: resuming after trial {history[-1].trial}")
-    print(f"{problem.name}: {config.method}, {config.trials} trials, seed {config.seed}, "
-          f"optimizer {config.optimizer} ({config.max_iter} iterations), output {out}")
+    through = "" if env_id is None else f" through {env_id}"
+    print(f"{problem.name}{through}: {config.method}, {config.trials} trials, seed "
+          f"{config.seed}, optimizer {config.optimizer} ({config.max_iter} iterations), "
+          f"output {out}")
     bar = None
 
     def progress(trial, n_eval, best):
@@ -180,7 +203,8 @@ def cmd_run(a, ap) -> int:
 
     try:
         records = run_to_folder(problem, config, out, plots=not a.no_plots, progress=progress,
-                                on_record=on_record, eval_starts=a.eval_starts)
+                                on_record=on_record, eval_starts=a.eval_starts,
+                                collect=collect, env_id=env_id)
     except folder.RunFolderError as exc:  # busy, or the folder cannot be created
         ap.error(str(exc))
     except KeyboardInterrupt:
