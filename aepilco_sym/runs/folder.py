@@ -4,7 +4,8 @@ and is moved into place with os.replace, so a crash or Ctrl-C never leaves a hal
 a trial counts as finished once its line is in trials.jsonl (written after its .npz).
 
 config.json holds the system (its name, and the spec that loads it again: a built-in name,
-FILE.py:NAME or module:NAME), the LearnerConfig, package versions and the git commit.
+FILE.py:NAME or module:NAME), the Gymnasium environment id the run learns through (null: the
+built-in plant), the LearnerConfig, package versions and the git commit.
 ``read_run`` is the one reader of it.
 """
 
@@ -106,27 +107,34 @@ class SavedRun:
     config: LearnerConfig
     versions: dict
     git_commit: str | None
+    env: str | None = None  # the Gymnasium id the run learns through; None: the built-in plant
 
     def load_problem(self) -> Problem:
         """The run's system, loaded from ``problem_source`` and checked against the settings
         the run started with."""
-        if self.problem_source is None:
-            raise RunFolderError(f"this run's system {self.problem!r} was passed as a Python "
-                                 "object, so the folder cannot load it; pass the Problem "
-                                 "(or FILE.py:NAME) explicitly")
-        try:
-            p = load_problem(self.problem_source)
-        except ValueError as exc:
-            raise RunFolderError(f"cannot load this run's system: {exc}") from None
-        if self.problem_settings is not None:
-            now = json.loads(json.dumps(p.settings()))
-            diff = sorted(k for k in set(now) | set(self.problem_settings)
-                          if now.get(k) != self.problem_settings.get(k))
-            if diff:
-                raise RunFolderError(f"{self.problem_source} is not the system this run "
-                                     f"started with (differs in {', '.join(diff)}); pass "
-                                     "that Problem explicitly")
-        return p
+        return load_saved_problem(self.problem, self.problem_source, self.problem_settings)
+
+
+def load_saved_problem(name: str, source: str | None, settings: dict | None) -> Problem:
+    """The system a folder names: loaded from ``source`` (load_problem's spec) and checked
+    against the ``settings`` (Problem.settings()) it was saved with. RunFolderError if it
+    cannot be loaded or has changed."""
+    if source is None:
+        raise RunFolderError(f"this folder's system {name!r} was passed as a Python object, "
+                             "so the folder cannot load it; pass the Problem (or "
+                             "FILE.py:NAME) explicitly")
+    try:
+        p = load_problem(source)
+    except ValueError as exc:
+        raise RunFolderError(f"cannot load this folder's system: {exc}") from None
+    if settings is not None:
+        now = json.loads(json.dumps(p.settings()))
+        diff = sorted(k for k in set(now) | set(settings) if now.get(k) != settings.get(k))
+        if diff:
+            raise RunFolderError(f"{source} is not the system this folder was made with "
+                                 f"(differs in {', '.join(diff)}); pass that Problem "
+                                 "explicitly")
+    return p
 
 
 def problem_source(problem: Problem) -> str | None:
@@ -152,16 +160,21 @@ def read_run(out: Path) -> SavedRun:
         raise RunFolderError(f"{out}: no readable aepilco run there ({path}: {exc})") from None
     if not isinstance(problem, str):
         raise RunFolderError(f"{path} names no system")
+    env = payload.get("env")
+    if env is not None and not isinstance(env, str):
+        raise RunFolderError(f"{path}: env must be a Gymnasium id or null, got {env!r}")
     return SavedRun(problem, source, payload.get("problem_settings"), config,
-                    payload.get("versions", {}), payload.get("git_commit"))
+                    payload.get("versions", {}), payload.get("git_commit"), env)
 
 
-def check_run(out: Path, problem: Problem, config: LearnerConfig) -> None:
+def check_run(out: Path, problem: Problem, config: LearnerConfig,
+              env_id: str | None = None) -> None:
     """Raise RunFolderError unless ``out`` is free for this run or holds this run.
 
-    A folder with another system or another configuration (any setting but the number of
-    trials or ``stop_after_success`` differs: those only say when the run ends) is refused with
-    the differences named. Touches nothing.
+    A folder with another system, another environment (``env_id``; None: the built-in plant)
+    or another configuration (any setting but the number of trials or ``stop_after_success``
+    differs: those only say when the run ends) is refused with the differences named.
+    Touches nothing.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -171,6 +184,9 @@ def check_run(out: Path, problem: Problem, config: LearnerConfig) -> None:
         if old.problem != problem.name:
             raise RunFolderError(f"{out} holds a run of {old.problem!r}, not "
                                  f"{problem.name!r}; choose another --out")
+        if old.env != env_id:
+            raise RunFolderError(f"{out} holds a run on {_plant(old.env)}, not on "
+                                 f"{_plant(env_id)}; choose another --out")
         a, b = old.config.to_dict(), config.to_dict()
         diff = sorted(k for k in a if k not in _ENDING and a[k] != b[k])
         if diff:
@@ -180,16 +196,22 @@ def check_run(out: Path, problem: Problem, config: LearnerConfig) -> None:
         raise RunFolderError(f"--out {out} is not empty and holds no aepilco run")
 
 
-def open_run(out: Path, problem: Problem, config: LearnerConfig) -> list[TrialRecord]:
+def _plant(env_id: str | None) -> str:
+    return "the built-in plant" if env_id is None else f"the environment {env_id}"
+
+
+def open_run(out: Path, problem: Problem, config: LearnerConfig,
+             env_id: str | None = None) -> list[TrialRecord]:
     """Prepare ``out`` for this run (check_run, then create it and write config.json);
     return the trials already finished there, read before anything is written.
     A process that goes on to run the trials calls this while holding ``run_lock(out)``."""
     out = Path(out)
-    check_run(out, problem, config)
+    check_run(out, problem, config, env_id)
     done = load_trials(out) if out.is_dir() else []
     out.mkdir(parents=True, exist_ok=True)
     payload = {"problem": problem.name, "problem_source": problem_source(problem),
-               "problem_settings": problem.settings(), "config": config.to_dict(),
+               "problem_settings": problem.settings(), "env": env_id,
+               "config": config.to_dict(),
                "versions": versions(), "git_commit": git_commit()}
     atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())
     return done
@@ -200,7 +222,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
     out = Path(out)
     arrays = {"pred_cost": rec.pred_cost, "pred_cost_std": rec.pred_cost_std,
               "real_cost": rec.real_cost, "final_state": rec.final_state}
-    for name in ("hyp", "Xu", "theta", "pred_logdet"):
+    for name in ("hyp", "Xu", "theta", "pred_logdet", "pred_info"):
         if getattr(rec, name) is not None:
             arrays[name] = getattr(rec, name)
     for i, r in enumerate(rec.rollouts):
@@ -236,7 +258,8 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                                        "J0", "J", "success")}
         fields["J0"], fields["J"] = (float("nan") if v is None else v
                                      for v in (fields["J0"], fields["J"]))
-        fields["opt_failed"] = meta.get("opt_failed")  # absent in older run folders
+        for name in ("opt_failed", "exploration", "J_cost", "J_explore"):
+            fields[name] = meta.get(name)  # absent in older run folders
         if arrays:
             npz = Path(out) / f"trial_{k:03d}.npz"
             if not npz.exists():
@@ -251,13 +274,15 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                      for i in range(meta["n_rollouts"])]
         else:
             arr = {name: _json_array(meta.get(name)) for name in
-                   ("pred_cost", "pred_cost_std", "real_cost", "final_state", "pred_logdet")}
+                   ("pred_cost", "pred_cost_std", "real_cost", "final_state", "pred_logdet",
+                    "pred_info")}
             rolls = []
         recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
                                 pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
                                 final_state=arr["final_state"], rollouts=rolls,
                                 hyp=arr.get("hyp"), Xu=arr.get("Xu"), theta=arr.get("theta"),
-                                pred_logdet=arr.get("pred_logdet")))
+                                pred_logdet=arr.get("pred_logdet"),
+                                pred_info=arr.get("pred_info")))
     return recs
 
 
