@@ -23,8 +23,8 @@ MARKDOWN = Path(__file__).parent.parent.parent / "REPRODUCTION.md"
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m paper_repro.report")
     ap.add_argument("--runs", type=Path, default=DEFAULT_OUT)
-    ap.add_argument("--variant", nargs="+", default=["reference", "paper"],
-                    help="one or more of paper, reference, quick")
+    ap.add_argument("--variant", nargs="+", default=["reference", "paper", "paper-gpstop"],
+                    help="one or more of paper, reference, paper-gpstop, quick")
     ap.add_argument("--results", type=Path, default=RESULTS)
     ap.add_argument("--markdown", type=Path, default=MARKDOWN)
     a = ap.parse_args(argv)
