@@ -86,18 +86,24 @@ def markdown(t: dict, rows: list[RunRow], figs: list[str], variant: str, rel: st
             lines.append(f"| {system} | {method} | {r['time_total_s']} | "
                          f"{r['time_per_trial_s']} | {paper} |")
     lines += ["", "### Scale of the exploration term", "",
-              "J = sum_t E[c_t] -/+ alpha sum_t ln det Sigma_t; medians over all controlled "
-              "trials of all complete runs, H steps each. A decaying schedule lists "
-              "alpha_0.", "",
-              "| system | method | alpha | sum_t ln det Sigma_t | alpha x that | "
-              "sum_t E[c_t] |",
-              "|---|---|---|---|---|---|"]
+              "J = sum_t E[c_t] + its exploration part: -/+ alpha sum_t ln det Sigma_t "
+              "(term 'paper'), -alpha / (H D0) sum_t ln det Sigma_t from the start policy's "
+              "value ('normalised'), -alpha sum_t I_t ('info-gain'; README, 'Exploration "
+              "terms'). Medians over all controlled trials of all complete runs, H steps "
+              "each; a decaying schedule lists alpha_0, 'auto' the median weight it chose.",
+              "",
+              "| system | method | term | alpha | sum_t ln det Sigma_t | sum_t I_t | "
+              "exploration part of J | sum_t E[c_t] |",
+              "|---|---|---|---|---|---|---|---|"]
+
+    def num(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
     for system, s in t.items():
         for method, r in s["methods"].items():
-            sl, sc = r["sum_logdet"], r["sum_pred_cost"]
-            lines.append(f"| {system} | {method} | {r['alpha']:g} | "
-                         + (f"{sl:.0f} | {r['alpha'] * sl:.1f}" if sl is not None else "- | -")
-                         + (f" | {sc:.1f} |" if sc is not None else " | - |"))
+            lines.append(f"| {system} | {method} | {r['exploration']} | {r['alpha']:g} | "
+                         f"{num(r['sum_logdet'], '.0f')} | {num(r['sum_info'], '.0f')} | "
+                         f"{num(r['explore'], '.2f')} | {num(r['sum_pred_cost'], '.1f')} |")
     lines += ["", "### How the policy searches ended", "",
               "Share of all controlled trials of complete runs. 'line search failed' is "
               "L-BFGS-B's ABNORMAL_TERMINATION_IN_LNSRCH: no step along its direction lowered "

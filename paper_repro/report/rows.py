@@ -47,6 +47,9 @@ class RunRow:
     search_failed: tuple[int | None, ...]  # per trial: non-finite probes; None: not recorded
     final_eval: float | None = None  # share of start states the final policy solves
     # (eval.json of the last trial, aepilco eval); None: not evaluated
+    exploration: str = "paper"  # the term alpha weighs (LearnerConfig.exploration)
+    sum_info: tuple[float, ...] = ()  # per trial: sum_t I_t (runs that recorded it)
+    explore: tuple[float, ...] = ()  # per trial: J's exploration part, alpha x the term
 
 
 def collect(root: Path) -> list[RunRow]:
@@ -89,6 +92,10 @@ def collect(root: Path) -> list[RunRow]:
                     sum_pred_cost=tuple(float(np.sum(r.pred_cost)) for r in ctrl),
                     search_end=tuple(search_end(r.opt_status) for r in ctrl),
                     search_evals=tuple(r.opt_evals for r in ctrl),
+                    exploration=cfg.exploration,
+                    sum_info=tuple(float(np.sum(r.pred_info)) for r in ctrl
+                                   if r.pred_info is not None),
+                    explore=tuple(_explore(r, cfg) for r in ctrl),
                     search_failed=tuple(r.opt_failed for r in ctrl),
                     final_eval=_final_eval(run, recs[-1].trial),
                 ))
@@ -150,3 +157,13 @@ def _alpha(cfg, ctrl) -> float:
     if cfg.alpha_auto:
         return float(np.median([r.alpha for r in ctrl])) if ctrl else float("nan")
     return cfg.alpha
+
+
+def _explore(rec, cfg) -> float:
+    """J's exploration part in a trial: recorded since it was, else the paper's term
+    (+-alpha sum_t ln|Sigma_t|) for runs saved before."""
+    if rec.J_explore is not None:
+        return float(rec.J_explore)
+    if rec.pred_logdet is None or not rec.alpha:
+        return 0.0
+    return (1.0 if cfg.literal_sign else -1.0) * rec.alpha * float(np.sum(rec.pred_logdet))

@@ -80,6 +80,9 @@ def tables(rows: list[RunRow]) -> dict:
                            if any(r.spread for r in m) else None),
                 "alpha": float(np.median([r.alpha for r in m])),
                 "sum_logdet": _median_all([r.sum_logdet for r in m]),
+                "exploration": m[0].exploration,
+                "sum_info": _median_all([r.sum_info for r in m]),
+                "explore": _median_all([r.explore for r in m]),
                 "sum_pred_cost": _median_all([r.sum_pred_cost for r in m]),
                 "search_end": {e: float(np.mean([x == e for r in m for x in r.search_end]))
                                for e in SEARCH_ENDS},
