@@ -42,7 +42,7 @@ from aepilco_sym.learning import data_from_rollouts, optimize_policy
 from aepilco_sym.plant import random_policy, simulate
 from aepilco_sym.problems import CARTPOLE
 
-from _common import QUICK, figure_dir, table
+from _common import QUICK, show, table
 
 t_start = time.perf_counter()
 rng = np.random.default_rng(0)
@@ -148,8 +148,7 @@ ax.set(xlabel="time (s)", ylabel="ln|Sigma_t|",
        title=f"cart pole: predicted spread after {iters} iterations (alpha = {alpha})")
 ax.legend(fontsize=8)
 fig.tight_layout()
-fig.savefig(figure_dir() / "01_sign_logdet.png", dpi=100)
-plt.close(fig)
+show(fig, "01_sign_logdet.png")
 
 # %% [markdown]
 # **Reading.** With the default sign (alpha > 0 rewards entropy) the optimiser trades some

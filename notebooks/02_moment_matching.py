@@ -34,7 +34,7 @@ import numpy as np
 from aepilco_sym.blocks import squash_function, trig_function
 from aepilco_sym.gp import gp_from_hyp
 
-from _common import QUICK, figure_dir, table
+from _common import QUICK, show, table
 
 t_start = time.perf_counter()
 rng = np.random.default_rng(0)
@@ -136,8 +136,6 @@ table(["block", "max|dM|", "max|dS|", "z mean", "z cov"], rows)
 for ax in axes:
     ax.legend(fontsize=7)
 fig.tight_layout()
-path = figure_dir() / "02_moment_matching.png"
-fig.savefig(path, dpi=100)
-plt.close(fig)
+path = show(fig, "02_moment_matching.png")
 print(f"figure: {path}")
 print(f"notebook 2 done in {time.perf_counter() - t_start:.1f} s")

@@ -32,13 +32,14 @@
 import time
 
 import casadi as ca
+import matplotlib.pyplot as plt
 import numpy as np
 
 import aepilco_sym as ae
 from aepilco_sym.objective import exploration_gradient_closed_form
 from aepilco_sym.problems import CARTPOLE
 
-from _common import QUICK, cartpole_gp_data, table
+from _common import QUICK, cartpole_gp_data, show, table
 
 t_start = time.perf_counter()
 rng = np.random.default_rng(0)
@@ -97,15 +98,52 @@ table(["theta", "sum ln|S|", "|grad|", "cf vs AD", "FD vs AD", "FD vs cf"], rows
 # %% [markdown]
 # Per step: the closed form's rows are d ln|Sigma_t|/dtheta for each t, and their sum is the
 # gradient of the exploration term. The first step depends on theta only through the first
-# action, later steps through the whole chain of Eq. 17.
+# action, later steps through the whole chain of Eq. 17. Below, the three routes step by step
+# at the initial policy: AD as the Jacobian of (ln|Sigma_1|, ..., ln|Sigma_H|), the closed
+# form's rows, and central differences of the same vector.
 
 # %%
-rows_t = exploration_gradient_closed_form(obj, theta0)
-print("|d ln|Sigma_t| / d theta| per step:", np.round(np.linalg.norm(rows_t, axis=1), 4))
-assert rows_t.shape == (H, obj.n_params) and np.all(np.isfinite(rows_t))
-# a per-step check by AD as well (step t = H)
-g_last = ca.Function("g_last", [theta_sym], [ca.gradient(LD[H - 1], theta_sym)])(theta0)
-assert rel(rows_t[-1], np.array(g_last).ravel()) < 1e-8
+ld_steps = ca.Function("logdet_steps", [theta_sym], [LD])
+ld_jac = ca.Function("logdet_jacobian", [theta_sym], [ca.jacobian(LD, theta_sym)])
+
+
+def fd_jacobian(th, h=1e-5):
+    cols = []
+    for i in range(len(th)):
+        e = np.zeros_like(th)
+        e[i] = h
+        cols.append((np.array(ld_steps(th + e)) - np.array(ld_steps(th - e))).ravel()
+                    / (2 * h))
+    return np.column_stack(cols)
+
+
+rows_t = exploration_gradient_closed_form(obj, theta0)  # (H, n_params)
+ad_t = np.array(ld_jac(theta0))
+fd_t = fd_jacobian(theta0)
+assert rows_t.shape == ad_t.shape == fd_t.shape == (H, obj.n_params)
+norm_t = np.linalg.norm(ad_t, axis=1)
+err_cf = np.linalg.norm(rows_t - ad_t, axis=1) / norm_t
+err_fd = np.linalg.norm(fd_t - ad_t, axis=1) / norm_t
+table(["step t", "|grad_t|", "cf vs AD", "FD vs AD"],
+      [[t + 1, float(norm_t[t]), float(err_cf[t]), float(err_fd[t])] for t in range(H)])
+# live checks, step by step: the closed form is exact, FD to its truncation/rounding error
+assert np.all(err_cf < 1e-8), err_cf
+assert np.all(err_fd < 1e-4), err_fd
+assert rel(rows_t.sum(0), np.array(ld_fun(theta0)[1]).ravel()) < 1e-8  # rows sum to the gradient
+
+fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 3.4))
+steps = np.arange(1, H + 1)
+ax0.plot(steps, norm_t, "-", lw=3, alpha=0.4, label="AD")
+ax0.plot(steps, np.linalg.norm(rows_t, axis=1), "o", mfc="none", label="closed form (Eqs 13-17)")
+ax0.plot(steps, np.linalg.norm(fd_t, axis=1), "x", label="finite differences")
+ax0.set(xlabel="step t", ylabel="|d ln|Sigma_t| / d theta|", title="size of each step's gradient")
+ax0.legend(fontsize=8)
+ax1.semilogy(steps, np.maximum(err_cf, 1e-17), "o-", label="closed form vs AD")
+ax1.semilogy(steps, err_fd, "x-", label="finite differences vs AD")
+ax1.set(xlabel="step t", ylabel="relative difference", title="distance from AD, per step")
+ax1.legend(fontsize=8)
+fig.tight_layout()
+show(fig, "03_exploration_derivative.png")
 
 # %% [markdown]
 # **Reading.** AD and the paper's closed form agree to round-off (1e-13..1e-9): Eqs 13-16 are

@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 import casadi as ca
+import matplotlib.pyplot as plt
 import numpy as np
 
 import aepilco_sym as ae
@@ -39,7 +40,7 @@ from aepilco_sym import codegen, native
 from aepilco_sym.policy import RBFPolicy, actions, default_log_lengthscales
 from aepilco_sym.problems import CARTPOLE
 
-from _common import QUICK, best_time, cartpole_gp_data, table
+from _common import QUICK, best_time, cartpole_gp_data, show, table
 
 assert native.compiler() is not None, "this notebook needs a C compiler (set CC)"
 t_start = time.perf_counter()
@@ -135,6 +136,15 @@ for kernel, F in loaded.items():
     times.append([f"in-process {kernel}", 1e3 * best_time(lambda o=o: o.value_and_grad(th))])
     times.append([f"C {kernel}", 1e3 * best_time(lambda F=F, d=d: F(th, *d))])
 table(["variant", "J+grad ms"], times, fmt="{:>20}")
+
+fig, ax = plt.subplots(figsize=(7.5, 2.6))
+labels, ms = [r[0] for r in times][::-1], [r[1] for r in times][::-1]
+ax.barh(labels, ms, color=["tab:orange" if k.startswith("C ") else "tab:blue" for k in labels])
+ax.set(xlabel="J + gradient (ms, best of several calls)",
+       title=f"cart pole, N = {N}, H = {H}: in process (blue), generated C (orange)")
+ax.title.set_fontsize(10)
+fig.tight_layout()
+show(fig, "04_timing.png")
 
 # %% [markdown]
 # ## The policy as C

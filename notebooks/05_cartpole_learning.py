@@ -14,7 +14,7 @@
 # %% [markdown]
 # # 5. Learning the cart-pole swing-up
 #
-# The loop of paper Algorithm 1 through `aepilco_sym.learner.learn`: one random rollout, then
+# The loop of paper Algorithm 1 through `aepilco_sym.learning.learn`: one random rollout, then
 # per trial train the GP on all data, optimise the RBF policy on J (here AEPILCO with the
 # paper's alpha = 0.3 for the cart pole), run it on the true plant (CVODES, observation noise
 # std 0.01) and add the data. `learn` is a generator of `TrialRecord`s; it neither prints nor
@@ -22,19 +22,21 @@
 # policy will not swing up; the full run takes several minutes per trial).
 
 # %%
+import json
 import tempfile
 import time
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from aepilco_sym import codegen, native
-from aepilco_sym.learning import LearnerConfig, learn, trials_to_success
+from aepilco_sym.learning import LearnerConfig, SuccessRule, learn, trials_to_success
 from aepilco_sym.problems import CARTPOLE
 from aepilco_sym.runs import folder, load_run_policy
 from aepilco_sym.runs.plots import plot_cost, plot_learning_curve, plot_states
 
-from _common import QUICK, figure_dir, table
+from _common import QUICK, ROOT, figure_dir, show, show_png, table
 
 t_start = time.perf_counter()
 p = CARTPOLE
@@ -100,7 +102,41 @@ plot_states(last, p, fig_dir / "05_states.png")
 plot_learning_curve(records, p, fig_dir / "05_learning_curve.png")
 for name in ("05_cost.png", "05_states.png", "05_learning_curve.png"):
     assert (fig_dir / name).stat().st_size > 0
+    show_png(fig_dir / name)
 print(f"figures in {fig_dir}")
+
+# %% [markdown]
+# ## A full-size run: the learned swing-up
+# The run above is too short to learn (quick mode) or takes minutes per trial (full mode).
+# The reproduction commits every finished run's `trials.jsonl` (paper_repro/runs/), which
+# holds each trial's real cost per step, so a full run can be shown without running it: PILCO
+# with the original package's budget (150 line searches, 100 centres) on seed 0. The paper's
+# AEPILCO weight alpha = 0.3 solved no cart-pole seed there (REPRODUCTION.md), so this is the
+# method that learns. The recorded success flags are checked against the success rule.
+
+# %%
+run_dir = ROOT / "paper_repro" / "runs" / "reference" / "cartpole" / "pilco" / "seed0"
+saved = json.loads((run_dir / "config.json").read_text())["config"]
+lines = [json.loads(line) for line in (run_dir / "trials.jsonl").read_text().splitlines()]
+rule = SuccessRule(saved["success_threshold"], saved["success_hold"])
+for rec in lines:
+    assert rule(np.array(rec["real_cost"])) == rec["success"], rec["trial"]
+first_ok = next(rec["trial"] for rec in lines if rec["success"])
+print(f"{saved['method']}, {saved['max_iter']} line searches, {saved['n_centres']} centres: "
+      f"{len(lines) - 1} trials, first solved at trial {first_ok}")
+
+fig, ax = plt.subplots(figsize=(7.5, 3.5))
+t = np.arange(1, p.horizon + 1) * p.dt
+for rec in lines[:first_ok + 2]:
+    style = dict(lw=2.5) if rec["trial"] == first_ok else dict(lw=1.2, alpha=0.8)
+    label = "random rollout" if rec["trial"] == 0 else f"trial {rec['trial']}"
+    ax.plot(t, rec["real_cost"], label=label + (" (solved)" if rec["success"] else ""), **style)
+ax.axhline(rule.threshold, color="k", ls=":", lw=0.8, label="success threshold")
+ax.set(xlabel="time (s)", ylabel="real cost c(x_t)", ylim=(-0.05, 1.05),
+       title="cart pole, PILCO seed 0 (committed reproduction run): real cost per step")
+ax.legend(fontsize=8)
+fig.tight_layout()
+show(fig, "05_full_run_cost.png")
 
 # %% [markdown]
 # ## The learned policy as C

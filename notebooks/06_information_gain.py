@@ -57,7 +57,7 @@ import aepilco_sym as ae
 from aepilco_sym.blocks.gp_moments import gp_moments_expr
 from aepilco_sym.problems import CARTPOLE
 
-from _common import QUICK, cartpole_gp_data, figure_dir, table
+from _common import QUICK, cartpole_gp_data, show, table
 
 t_start = time.perf_counter()
 rng = np.random.default_rng(0)
@@ -119,7 +119,7 @@ for a, ax in enumerate(axes):
     ax.set_xlabel("distance along the line")
 axes[0].legend(fontsize=7)
 fig.tight_layout()
-fig.savefig(figure_dir() / "06_expected_variance.png", dpi=110)
+show(fig, "06_expected_variance.png", dpi=110)
 assert np.all(curves[0.0] <= sf2 * (1 + 1e-9))  # never above the prior
 
 # %% [markdown]
