@@ -104,7 +104,7 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
     """Train FITC sparse GPs: E outputs sharing Mu inducing inputs Xu.
 
     Init: Xu from Xu0 (warm start) or a random subset of the rows of X (rng); hyp from hyp0 or
-    a :func:`train_full` fit on a random subset of at most settings.fitc_init_subset points.
+    a ``train_full`` fit on a random subset of at most settings.fitc_init_subset points.
     Then the hyperparameters of all outputs and Xu are optimised jointly by L-BFGS-B on
     sum_a FITC-NLML_a + curb penalties (noise floor as a bound, Xu unbounded). Returns
     (hyp (D+2, E), Xu (Mu, D)), the best point evaluated (never worse than the start).
@@ -179,7 +179,7 @@ def precompute_fitc(X, Y, Xu, hyp, settings: GPTrainSettings | None = None):
     Lambda_a = diag(Kff - Qff) + sn_a^2 I; Kuu includes the jitter settings.fitc_jitter * sf^2.
 
     Then mu_a(x) = k_a(x, Xu) beta_a and var_a(x) = sf_a^2 - k_a(x, Xu) iK_a k_a(Xu, x)
-    (see :func:`predict` with X = Xu).
+    (see ``predict`` with X = Xu).
     """
     s = check_settings(settings)
     X, Y = check_xy(X, Y)

@@ -48,10 +48,10 @@ class GPTrainSettings:
 
     fitc_jitter: float = 1e-6
     """FITC: jitter added to Kuu, relative to the signal variance: Kuu + fitc_jitter * sf^2 I.
-    The same Kuu is used in training, in :func:`precompute_fitc` and hence in prediction."""
+    The same Kuu is used in training, in ``precompute_fitc`` and hence in prediction."""
 
     fitc_init_subset: int = 256
-    """FITC without a warm start hyp0: hyperparameters are first fitted by :func:`train_full`
+    """FITC without a warm start hyp0: hyperparameters are first fitted by ``train_full``
     on a random subset of at most this many training points, then optimised jointly with the
     inducing inputs on the FITC objective."""
 
