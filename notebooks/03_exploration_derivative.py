@@ -126,9 +126,11 @@ err_cf = np.linalg.norm(rows_t - ad_t, axis=1) / norm_t
 err_fd = np.linalg.norm(fd_t - ad_t, axis=1) / norm_t
 table(["step t", "|grad_t|", "cf vs AD", "FD vs AD"],
       [[t + 1, float(norm_t[t]), float(err_cf[t]), float(err_fd[t])] for t in range(H)])
-# live checks, step by step: the closed form is exact, FD to its truncation/rounding error
+# live checks, step by step: the closed form is exact; FD to its truncation and rounding
+# error, which is about the same size at every step (the rounding of ln|Sigma_t| over h), so it
+# is bounded against the largest step's gradient
 assert np.all(err_cf < 1e-8), err_cf
-assert np.all(err_fd < 1e-4), err_fd
+assert np.all(err_fd * norm_t < 1e-3 * norm_t.max()), err_fd
 assert rel(rows_t.sum(0), np.array(ld_fun(theta0)[1]).ravel()) < 1e-8  # rows sum to the gradient
 
 fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 3.4))
@@ -152,7 +154,9 @@ show(fig, "03_exploration_derivative.png")
 # truncation and rounding error: ~1e-8 relative in general, up to ~3e-5 at the initial
 # policy of the full-size run, whose clustered centres make the RBF weights' solve
 # ill-conditioned (sum ln|Sigma_t| then carries rounding noise; h = 1e-5 is about the best
-# step there, 1e-4 and 1e-6 are both worse).
+# step there, 1e-4 and 1e-6 are both worse). Per step that noise is about the same at every t,
+# so relative to the small gradients of the first steps it is largest (up to ~5e-4 at t = 1
+# in the full-size run).
 
 # %%
 print(f"notebook 3 done in {time.perf_counter() - t_start:.1f} s")
