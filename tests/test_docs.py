@@ -103,6 +103,8 @@ BREAKS = {
     "link": ("guide/export.md", "\nSee [the missing page](no-such-page.md).\n", "no-such-page.md"),
     "reference": ("guide/export.md", "\nSee [fit][aepilco_sym.gp.no_such_function].\n",
                   "aepilco_sym.gp.no_such_function"),
+    "README section": ("guide/export.md", '\n--8<-- "README.md:no-such-section"\n',
+                       "no-such-section"),
 }
 
 
