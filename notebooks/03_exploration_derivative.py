@@ -25,7 +25,7 @@
 #
 # * **AD**: CasADi's reverse mode of sum_t ln|Sigma_t| (the Cholesky log-determinant),
 # * **closed form**: Eqs 13-16 on the exact Jacobian dSigma_t/dtheta
-#   (`aepilco_sym.exploration.exploration_gradient_closed_form`),
+#   (`aepilco_sym.objective.exploration_gradient_closed_form`),
 # * **finite differences**: central differences of sum_t ln|Sigma_t|.
 
 # %%
