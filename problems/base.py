@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..util.validate import as_array, finite_scalar, integer
+from .constraints import ConstraintSet, canonical_spec, resolve_constraints
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,9 @@ class Problem:
     #: draw(x) -> points (k, 2) of the mechanism at ODE state x (D0,), joined by lines in the
     #: rollout animation; None: no animation (every other figure is still drawn).
     draw: Callable | None = field(default=None, compare=False, repr=False)
+    #: The system's state limits, (state, lo, hi[, label]) each (problems/constraints.py):
+    #: what a constrained run keeps within by default (LearnerConfig.constraints = None).
+    constraints: tuple = ()
     #: Where the record was loaded from (a built-in name, FILE.py:NAME or module:ATTR), so a
     #: run folder can find it again; set by problems.load_problem.
     source: str = field(default="", compare=False)
@@ -73,6 +77,8 @@ class Problem:
         what a run folder stores to recognise the system when it loads it again."""
         out = {}
         for f in dataclasses.fields(self):
+            if f.name == "constraints" and not self.constraints:
+                continue  # absent as in folders saved before the field existed
             if f.compare:
                 v = getattr(self, f.name)
                 out[f.name] = [list(r) if isinstance(r, tuple) else r for r in v] \
@@ -120,6 +126,12 @@ class Problem:
     def m0(self) -> np.ndarray:
         """Initial state mean (D0,)."""
         return np.asarray(self.mu0, float)
+
+    def constraint_set(self, specs=None) -> ConstraintSet:
+        """``specs`` (default: the system's own ``constraints``) resolved against this
+        system's states (problems/constraints.py)."""
+        specs = self.constraints if specs is None else specs
+        return resolve_constraints(specs, self.state_names, self.n_aug)
 
     def cost_Q(self) -> np.ndarray:
         """Q = C^T C (D1, D1) of the cost's squared distance in the augmented state."""
@@ -216,3 +228,9 @@ def _check(p: Problem) -> None:
     object.__setattr__(p, "constants", consts)
     if p.default_alpha is not None:
         finite_scalar(p.default_alpha, f"{where} default_alpha")
+    if isinstance(p.constraints, str) or not isinstance(p.constraints, tuple | list):
+        raise ValueError(f"{where} constraints must be a sequence of (state, lo, hi), got "
+                         f"{p.constraints!r}")
+    specs = tuple(canonical_spec(c, f"{where} constraint") for c in p.constraints)
+    resolve_constraints(specs, p.state_names, D1, f"{where} constraint")
+    object.__setattr__(p, "constraints", specs)

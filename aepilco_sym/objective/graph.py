@@ -17,6 +17,7 @@ from functools import lru_cache
 
 import casadi as ca
 
+from .constraints import ConstraintGraph
 from .propagate import gp_data_symbols, step_function
 from .terms import EXPLORATION_MODES, exploration_term, info_gain_function, stage_function
 
@@ -33,12 +34,15 @@ class ObjectiveFunctions:
     value_grad: ca.Function  # inputs INPUT_NAMES -> J, dJ/dtheta (n_params,)
     H: int
     n_params: int
+    #: with n_constraints > 0: the chance-constraint Functions on the same graph
+    constraints: ConstraintGraph | None = None
 
 
 @lru_cache(maxsize=8)  # data are inputs: trials with the same shapes reuse the graph
 def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
                     horizon_mode: str = "inline", literal_sign: bool = False,
-                    exploration: str = "paper") -> ObjectiveFunctions:
+                    exploration: str = "paper", n_constraints: int = 0
+                    ) -> ObjectiveFunctions:
     """Build J for ``problem`` with ``policy`` and N GP points (or inducing inputs).
 
     ``exploration``: the term alpha weights (terms.EXPLORATION_MODES); every mode's breakdown
@@ -47,6 +51,8 @@ def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
     ``horizon_mode``: 'inline' inlines the H step calls into one graph (cheapest gradient,
     more memory); 'call' keeps them as call nodes of one ``propagate_step`` Function.
     Output M is (D0, H) (column t-1 = mean of x_t); Sigma is (D0, D0*H), blocks side by side.
+    ``n_constraints`` > 0 adds ``constraints`` (objective/constraints.py): the margins of that
+    many chance constraints on the same horizon graph (0: J's Functions only, as before).
     """
     if horizon_mode not in HORIZON_MODES:
         raise ValueError(f"horizon_mode must be one of {HORIZON_MODES}, got {horizon_mode!r}")
@@ -95,4 +101,8 @@ def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
                             list(INPUT_NAMES), ["J", "Ec", "Vc", "logdet", "M", "Sigma", "info"])
     value_grad = ca.Function("objective_value_grad", ins, [J, ca.gradient(J, theta)],
                              list(INPUT_NAMES), ["J", "dJ_dtheta"])
-    return ObjectiveFunctions(breakdown, value_grad, H, policy.n_params)
+    cons = None
+    if n_constraints:
+        cons = ConstraintGraph(ins, list(INPUT_NAMES), theta, J, Ms, Ss, problem,
+                               int(n_constraints))
+    return ObjectiveFunctions(breakdown, value_grad, H, policy.n_params, cons)

@@ -1,7 +1,9 @@
 """``make_objective``: the AEPILCO objective of a problem as a ready-to-optimise object.
 
 The numeric side of graph.py: data converted to DM once, ``value_and_grad`` / ``breakdown``
-at a theta, and the choice of backend for the N-sized work (``resolve_backend``).
+at a theta, and the choice of backend for the N-sized work (``resolve_backend``). With
+chance constraints (objective/constraints.py) it also evaluates their margins together with J
+(``constraint_values``, ``constraint_derivs``) and, for the BFGS searches, J + rho P.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ from ..gp.model import GaussianProcess, fit_gp, gp_from_hyp
 from ..native.build import compiler
 from ..policy.rbf import RBFPolicy
 from ..problems.base import Problem
+from ..problems.constraints import ConstraintSet
 from ..util.validate import as_array, finite_scalar, integer
+from .constraints import risk_z
 from .graph import ObjectiveFunctions, build_objective
 from .terms import EXPLORATION_MODES
 
@@ -54,7 +58,13 @@ class Objective:
     #: subtracted from every J: the 'normalised' term's value at its reference policy
     #: (with_reference), so that term is 0 there; 0 for the other modes
     J_offset: float = 0.0
+    #: chance constraints on the predicted states (None: unconstrained), their per-step risk
+    #: and the weight rho of their penalty in value_and_grad (0: J alone, as IPOPT sees it)
+    constraints: ConstraintSet | None = None
+    risk: float = 0.05
+    penalty: float = 0.0
     _data: list = field(default_factory=list, repr=False)
+    _con: list = field(default_factory=list, repr=False)
 
     def __post_init__(self):
         p = self.problem
@@ -62,6 +72,9 @@ class Objective:
                       ca.DM(self.gp.iK_stacked()), ca.DM(self.gp.hyp),
                       ca.DM(np.asarray(p.cost_C, float)), ca.DM(np.asarray(p.cost_target)),
                       ca.DM(self.alpha)]
+        if self.constraints is not None:
+            c = self.constraints
+            self._con = [ca.DM(c.A), ca.DM(c.lo), ca.DM(c.hi), ca.DM(risk_z(self.risk))]
 
     @property
     def n_params(self) -> int:
@@ -78,23 +91,86 @@ class Objective:
         return ca.DM(as_array(theta, "theta", (self.n_params,)))
 
     def value_and_grad(self, theta) -> tuple[float, np.ndarray]:
-        """J (float) and dJ/dtheta (n_params,) at theta (n_params,)."""
+        """J (float) and dJ/dtheta (n_params,) at theta (n_params,); with constraints and a
+        penalty weight rho > 0, J + rho P and its gradient (the BFGS searches' objective)."""
+        if self.penalised:
+            return self._penalised(theta, self.penalty, 1.0, 0.0)
         J, g = self.functions.value_grad(self._theta(theta), *self._data)
         return float(J) - self.J_offset, np.array(g).ravel()
 
     def value(self, theta) -> float:
+        if self.penalised:
+            return self.value_and_grad(theta)[0]
         return float(self.functions.breakdown(self._theta(theta), *self._data)[0]) - self.J_offset
+
+    # ---- chance constraints (objective/constraints.py) -------------------------------------
+    @property
+    def penalised(self) -> bool:
+        """Whether value_and_grad carries the constraints' penalty."""
+        return self.constraints is not None and self.penalty > 0
+
+    @property
+    def n_constraint_rows(self) -> int:
+        """nc * H, the rows of g (0 without constraints)."""
+        return 0 if self.constraints is None else self.constraints.n * self.H
+
+    def _cons(self):
+        if self.constraints is None:
+            raise ValueError("this objective has no constraints (make_objective(..., "
+                             "constraints=...))")
+        return self.functions.constraints
+
+    def _penalised(self, theta, rho: float, cost_weight: float, shift: float):
+        F, dF = self._cons().penalised(self._theta(theta), *self._data, *self._con, rho,
+                                       cost_weight, shift)
+        return float(F) - cost_weight * self.J_offset, np.array(dF).ravel()
+
+    def constraint_values(self, theta) -> dict:
+        """One forward pass: J (without penalty), the scaled margins g (nc*H,) (row j*H + t-1:
+        constraint j at step t, in units of its half-width), and margin, mu, sd (nc, H) in the
+        constrained quantity's units, P = sum max(0, -g)^2."""
+        J, g, margin, mu, sd, P = self._cons().values(self._theta(theta), *self._data,
+                                                      *self._con)
+        return {"J": float(J) - self.J_offset, "g": np.array(g).ravel(),
+                "margin": np.array(margin), "mu": np.array(mu), "sd": np.array(sd),
+                "P": float(P)}
+
+    def constraint_derivs(self, theta):
+        """J, dJ/dtheta (n_params,), g (nc*H,), dg/dtheta (nc*H, n_params): IPOPT's first
+        derivatives from one evaluation of the graph."""
+        J, dJ, g, jac = self._cons().derivs(self._theta(theta), *self._data, *self._con)
+        return (float(J) - self.J_offset, np.array(dJ).ravel(), np.array(g).ravel(),
+                np.array(jac))
+
+    def violation_value_and_grad(self, theta, shift: float = 0.0):
+        """P_shift = sum max(0, shift - g)^2 and its gradient: what the feasibility-restoring
+        start minimises (0 once every scaled margin is >= shift)."""
+        return self._penalised(theta, 1.0, 0.0, shift)
+
+    def with_penalty(self, rho: float) -> Objective:
+        """The same objective with penalty weight ``rho`` >= 0 in value_and_grad."""
+        rho = finite_scalar(rho, "penalty weight")
+        if rho < 0:
+            raise ValueError(f"penalty weight must be >= 0, got {rho}")
+        return replace(self, penalty=rho)
 
     def breakdown(self, theta) -> dict:
         """J, its two parts (cost = sum_t E[c_t], explore = J - cost) and per step E[c_t],
-        Var[c_t], ln|Sigma_t|, the information gain I_t (H,), M_t (H, D0), Sigma_t (H, D0, D0)."""
+        Var[c_t], ln|Sigma_t|, the information gain I_t (H,), M_t (H, D0), Sigma_t (H, D0, D0);
+        with constraints also margin, con_mu, con_sd (nc, H) and the penalty P (unweighted;
+        J here never includes it)."""
         J, Ec, Vc, LD, M, Sig, info = self.functions.breakdown(self._theta(theta), *self._data)
         D0, H = self.problem.n_state, self.H
         Sig = np.array(Sig).reshape(D0, H, D0).transpose(1, 0, 2)  # blocks side by side
         J, Ec = float(J) - self.J_offset, np.array(Ec).ravel()
-        return {"J": J, "cost": float(Ec.sum()), "explore": J - float(Ec.sum()), "Ec": Ec,
-                "Vc": np.array(Vc).ravel(), "logdet": np.array(LD).ravel(),
-                "info": np.array(info).ravel(), "M": np.array(M).T, "Sigma": Sig}
+        out = {"J": J, "cost": float(Ec.sum()), "explore": J - float(Ec.sum()), "Ec": Ec,
+               "Vc": np.array(Vc).ravel(), "logdet": np.array(LD).ravel(),
+               "info": np.array(info).ravel(), "M": np.array(M).T, "Sigma": Sig}
+        if self.constraints is not None:  # and, per constraint and step, the margins
+            cv = self.constraint_values(theta)
+            out |= {"margin": cv["margin"], "con_mu": cv["mu"], "con_sd": cv["sd"],
+                    "penalty": cv["P"]}
+        return out
 
     def with_alpha(self, alpha: float) -> Objective:
         """The same objective with exploration weight ``alpha`` (graphs and data shared). The
@@ -129,7 +205,8 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
                    n_centres: int | None = None, H: int | None = None,
                    literal_sign: bool = False, backend: str = "auto",
                    horizon_mode: str = "inline", gp: GaussianProcess | None = None,
-                   policy=None, exploration: str = "paper") -> Objective:
+                   policy=None, exploration: str = "paper", constraints=None,
+                   risk: float = 0.05, penalty: float = 0.0) -> Objective:
     """The objective of ``problem`` on dynamics data X (n, D), Y (n, E).
 
     X rows are GP inputs in the problem's layout (cart pole: [x, xd, thd, sin th, cos th, u]),
@@ -139,6 +216,10 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     ``policy`` (policy/) defaults to the problem's RBF policy with ``n_centres`` centres; the
     start theta is ``policy.initial_params(problem, default_rng(seed))``. ``exploration`` is
     the term alpha weights (objective.terms: 'paper', 'normalised', 'info-gain').
+    ``constraints``: chance constraints on the predicted states, a problems.ConstraintSet or
+    declarations (state, lo, hi) (problems/constraints.py), each kept with probability
+    >= 1 - ``risk`` per step (objective/constraints.py); ``penalty`` rho > 0 adds rho P to
+    value_and_grad (the BFGS searches), 0 leaves J alone (IPOPT takes them as constraints).
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem (e.g. aepilco_sym.problems.CARTPOLE), "
@@ -164,9 +245,18 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
         raise ValueError(f"exploration must be one of {EXPLORATION_MODES}, got {exploration!r}")
     if literal_sign and exploration == "info-gain":
         raise ValueError("literal_sign is a reading of the paper's term, not of 'info-gain'")
+    if constraints is not None and not isinstance(constraints, ConstraintSet):
+        constraints = prob.constraint_set(constraints)
+    if constraints is not None and constraints.n == 0:
+        constraints = None
+    risk_z(risk)
+    penalty = finite_scalar(penalty, "penalty weight")
+    if penalty < 0:
+        raise ValueError(f"penalty weight must be >= 0, got {penalty}")
     fns = build_objective(prob, policy, gp.N, int(H), backend=resolve_backend(backend),
                           horizon_mode=horizon_mode, literal_sign=literal_sign,
-                          exploration=exploration)
+                          exploration=exploration,
+                          n_constraints=0 if constraints is None else constraints.n)
     theta0 = policy.initial_params(prob, np.random.default_rng(seed))
     return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign),
-                     exploration)
+                     exploration, constraints=constraints, risk=float(risk), penalty=penalty)

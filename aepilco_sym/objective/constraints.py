@@ -1,0 +1,145 @@
+"""Chance constraints on the predicted states, built on the horizon's moments (graph.py).
+
+For constraint j (problems/constraints.py: s = a_j^T y, y the augmented state) and step t,
+the moment-matched prediction gives s_t ~ N(mu_jt, sd_jt^2) with
+
+    mu_jt = a_j^T E[y_t],   sd_jt^2 = a_j^T Cov[y_t] a_j      (y_t from x_t ~ N(M_t, Sigma_t)
+                                                                 by the exact sin/cos moments).
+
+The per-step risk eps asks P(lo_j <= s_t <= hi_j) >= 1 - eps at every t; the Gaussian bounds
+
+    lo_j <= mu_jt - z sd_jt,   mu_jt + z sd_jt <= hi_j,   z = Phi^-1(1 - eps/2)
+
+give it: each tail then holds at most eps/2 (under the model's Gaussian; over the horizon the
+union bound gives P(any step outside) <= H eps, so risk = delta / H bounds a whole rollout's
+risk by delta). With c_j = (lo_j + hi_j)/2 and w_j = (hi_j - lo_j)/2 both bounds together
+are the margin
+
+    m_jt = w_j - |mu_jt - c_j| - z sd_jt  >= 0,
+
+one row per constraint and step. |d| is smoothed as sqrt(d^2 + (SMOOTH w_j)^2), which is at
+least |d|, so the smoothed margin is at most SMOOTH w_j below the exact one (never above):
+a smoothed margin >= 0 implies both bounds. Searches see the scaled margin g_jt = m_jt / w_j
+(units of the half-width). The penalty of the BFGS searches (SafePILCO-style, soft) is
+
+    P = sum_jt max(0, shift - g_jt)^2        (shift = 0; the restoration start uses > 0).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+from scipy.stats import norm
+
+from ..blocks.trig import trig_moments
+
+#: relative smoothing of |mu - c| in the margin (module docstring)
+SMOOTH = 0.01
+#: floor added to sd^2 so sqrt stays differentiable at a zero-variance state
+VAR_FLOOR = 1e-12
+#: names of the constraint data, the inputs after graph.INPUT_NAMES
+CON_INPUT_NAMES = ("con_A", "con_lo", "con_hi", "con_z")
+
+
+def risk_z(risk: float) -> float:
+    """z = Phi^-1(1 - risk/2) for a per-step risk in (0, 0.5); ValueError otherwise."""
+    if isinstance(risk, bool) or not isinstance(risk, int | float) or not 0 < risk < 0.5:
+        raise ValueError(f"risk must be a number in (0, 0.5) (the per-step probability of "
+                         f"leaving the bounds), got {risk!r}")
+    return float(norm.ppf(1.0 - risk / 2.0))
+
+
+@cache
+def margin_function(problem, nc: int) -> ca.Function:
+    """SX Function ``margins(m, S, A, lo, hi, z) -> (mu, sd, margin, g)`` for one predicted
+    state x_t ~ N(m (D0,), S (D0, D0)) and nc constraints A (nc, D1), lo, hi (nc,): mu, sd and
+    the smoothed margin m_t (nc,) of the module docstring in the constrained quantity's units,
+    and g = m_t / w (nc,) in units of the half-width."""
+    D0, D1 = problem.n_state, problem.n_aug
+    m, S = ca.SX.sym("m", D0), ca.SX.sym("S", D0, D0)
+    A, lo, hi = ca.SX.sym("A", nc, D1), ca.SX.sym("lo", nc), ca.SX.sym("hi", nc)
+    z = ca.SX.sym("z")
+    Mt, St, Ct = trig_moments(m, S, problem.angle_idx)
+    q = S @ Ct
+    my = ca.vertcat(m, Mt)
+    Sy = ca.vertcat(ca.horzcat(S, q), ca.horzcat(q.T, St))
+    mu = A @ my
+    sd = ca.sqrt(ca.sum2((A @ Sy) * A) + VAR_FLOOR)
+    c, w = (lo + hi) / 2, (hi - lo) / 2
+    margin = w - ca.sqrt((mu - c) ** 2 + (SMOOTH * w) ** 2) - z * sd
+    return ca.Function("constraint_margins", [m, S, A, lo, hi, z], [mu, sd, margin, margin / w],
+                       ["m", "S", "A", "lo", "hi", "z"], ["mu", "sd", "margin", "g"])
+
+
+def horizon_margins(problem, Ms, Ss, con):
+    """Over the horizon: mu, sd, margin (nc, H) and the scaled margins g (nc*H,), row j*H + t-1
+    = g_jt, from the predicted means Ms and covariances Ss (lists of H MX) and the constraint
+    symbols con = [A, lo, hi, z]."""
+    A, lo, hi, z = con
+    nc = A.shape[0]
+    fn = margin_function(problem, nc)
+    cols = [fn(m, S, A, lo, hi, z) for m, S in zip(Ms, Ss, strict=True)]
+    mu, sd, margin, g = (ca.horzcat(*[c[i] for c in cols]) for i in range(4))
+    return mu, sd, margin, ca.vec(g.T)
+
+
+def penalty(g, shift):
+    """P = sum max(0, shift - g)^2 over the scaled margins g (module docstring)."""
+    return ca.sumsqr(ca.fmax(0, shift - g))
+
+
+class ConstraintGraph:
+    """The Functions a constrained search calls, built from one horizon graph on first use
+    (each one costs graph-building time; an unconstrained run builds none of them).
+
+    All take the objective's inputs (graph.INPUT_NAMES) then CON_INPUT_NAMES:
+
+    * ``values``: -> J, g (nc*H,), margin, mu, sd (nc, H), P (shift 0); one forward pass;
+    * ``derivs``: -> J, dJ/dtheta (n_params,), g, dg/dtheta (nc*H, n_params): IPOPT's first
+      derivatives, one forward and one (multi-direction) reverse pass;
+    * ``penalised``: with rho, cost_weight, shift -> F = cost_weight J + rho P, dF/dtheta.
+    """
+
+    def __init__(self, ins, names, theta, J, Ms, Ss, problem, nc: int):
+        A = ca.MX.sym("con_A", nc, problem.n_aug)
+        lo, hi, z = ca.MX.sym("con_lo", nc), ca.MX.sym("con_hi", nc), ca.MX.sym("con_z")
+        self.nc, self.H = nc, len(Ms)
+        self._theta, self._J = theta, J
+        self._ins = [*ins, A, lo, hi, z]
+        self._names = [*names, *CON_INPUT_NAMES]
+        self._mu, self._sd, self._margin, self._g = horizon_margins(problem, Ms, Ss,
+                                                                    [A, lo, hi, z])
+        self._cache: dict = {}
+
+    def _get(self, name: str, build):
+        if name not in self._cache:
+            self._cache[name] = build()
+        return self._cache[name]
+
+    @property
+    def values(self) -> ca.Function:
+        return self._get("values", lambda: ca.Function(
+            "constraint_values", self._ins,
+            [self._J, self._g, self._margin, self._mu, self._sd, penalty(self._g, 0.0)],
+            self._names, ["J", "g", "margin", "mu", "sd", "P"]))
+
+    @property
+    def derivs(self) -> ca.Function:
+        return self._get("derivs", lambda: ca.Function(
+            "constraint_derivs", self._ins,
+            [self._J, ca.gradient(self._J, self._theta), self._g,
+             ca.jacobian(self._g, self._theta)],
+            self._names, ["J", "dJ_dtheta", "g", "dg_dtheta"]))
+
+    @property
+    def penalised(self) -> ca.Function:
+        def build():
+            rho, cw, shift = ca.MX.sym("rho"), ca.MX.sym("cost_weight"), ca.MX.sym("shift")
+            F = cw * self._J + rho * penalty(self._g, shift)
+            return ca.Function("penalised_value_grad", [*self._ins, rho, cw, shift],
+                               [F, ca.gradient(F, self._theta)],
+                               [*self._names, "rho", "cost_weight", "shift"],
+                               ["F", "dF_dtheta"])
+        return self._get("penalised", build)
+
