@@ -4,7 +4,12 @@
 - ``"bfgs-wp"``: full BFGS with a Wolfe-Powell line search (bfgs.py, preset "bfgs-wp": the
   Nocedal-Wright zoom, slope-ratio first step, steepest descent after a failure), the default;
 - ``"bfgs-wp-orig"``: the original package's own BFGS search (bfgs.py, preset "bfgs-wp-orig");
-- ``"ipopt"``: IPOPT with a limited-memory Hessian.
+- ``"ipopt"``: IPOPT with a limited-memory Hessian; on an objective with chance constraints
+  (objective/constraints.py) the constrained NLP of learning/constrained.py.
+
+With constraints, the BFGS searches and L-BFGS-B minimise J + rho P (the objective's penalty
+weight rho, Objective.with_penalty), and the result says whether the point found keeps every
+predicted bound (``feasible``, ``min_margin``).
 
 All return the best parameters seen (copied at evaluation time, so later iterates cannot
 overwrite them), the history of J, and the solver's own status; a failure is reported in
@@ -23,6 +28,7 @@ from scipy.optimize import minimize
 from ..util.tracker import BestTracker
 from ..util.validate import integer
 from .bfgs import PRESETS, bfgs_wolfe
+from .constrained import ipopt_constrained
 
 METHODS = ("lbfgsb", "bfgs-wp", "bfgs-wp-orig", "ipopt")
 
@@ -41,6 +47,11 @@ class OptimResult:
     n_eval: int = 0
     J0: float = float("nan")
     n_failed: int = 0  # evaluations with a non-finite J or gradient (told to the solver as large)
+    #: with constraints (None without): whether every scaled margin at theta is >= 0, the
+    #: smallest one, and whether IPOPT's start needed the feasibility restoration
+    feasible: bool | None = None
+    min_margin: float | None = None
+    restored: bool | None = None
 
 
 class Stall:
@@ -86,6 +97,15 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
     if tr.best_x is None:
         raise ValueError("the objective or its gradient is not finite at the initial "
                          f"parameters (J = {tr.history[0]})")
+    constrained = getattr(objective, "constraints", None) is not None
+    if method == "ipopt" and constrained:
+        r = ipopt_constrained(objective, theta0, int(max_iter), ipopt_options, callback)
+        b = r.best
+        return OptimResult(theta=b.x, J=b.J, history=b.history, status=r.status,
+                           success=r.success, n_iter=r.n_iter,
+                           n_eval=r.n_value + r.n_deriv + r.n_restore, J0=J0,
+                           n_failed=tr.n_failed, feasible=b.feasible, min_margin=b.g_min,
+                           restored=r.restored)
     if method == "lbfgsb":
         res = minimize(tr, theta0, jac=True, method="L-BFGS-B",
                        options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
@@ -96,9 +116,13 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
         success = status in ("iteration limit", "stalled")
     else:
         status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
-    return OptimResult(theta=tr.best_x, J=tr.best_value, history=tr.history, status=status,
-                       success=success, n_iter=nit, n_eval=len(tr.history), J0=J0,
-                       n_failed=tr.n_failed)
+    res = OptimResult(theta=tr.best_x, J=tr.best_value, history=tr.history, status=status,
+                      success=success, n_iter=nit, n_eval=len(tr.history), J0=J0,
+                      n_failed=tr.n_failed)
+    if constrained:
+        res.min_margin = float(np.min(objective.constraint_values(res.theta)["g"]))
+        res.feasible = res.min_margin >= 0
+    return res
 
 
 class _IpoptIterates(ca.Callback):

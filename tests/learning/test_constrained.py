@@ -1,0 +1,125 @@
+"""The constrained policy search (learning/constrained.py): IPOPT keeps every predicted bound
+where the unconstrained optimum breaks them, each IPOPT request runs the graph once, the
+returned point is the best feasible iterate, and the penalty search sits beside it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import aepilco_sym as ae
+from aepilco_sym.learning import optimize_policy
+from aepilco_sym.learning.constrained import Evaluations, FeasibleBest, ipopt_constrained
+from aepilco_sym.objective.constraints import risk_z
+from aepilco_sym.problems import CARTPOLE
+
+DATA = Path(__file__).parents[1] / "data" / "cartpole-policy-search.npz"
+LIMIT, RISK, H = 0.45, 0.05, 15
+
+
+def _band(obj, theta) -> float:
+    """max_t |mu_t| + z sd_t of the cart position, straight from the breakdown's M, Sigma."""
+    b = obj.breakdown(theta)
+    return float(np.max(np.abs(b["M"][:, 0]) + risk_z(RISK) * np.sqrt(b["Sigma"][:, 0, 0])))
+
+
+@pytest.fixture(scope="module")
+def instance():
+    """The shared cart-pole instance (real plant data) over H = 15 steps: the unconstrained
+    optimum (40 BFGS line searches) and the same objective with |x| <= LIMIT."""
+    d = np.load(DATA)
+    kw = {"log_hyp": d["log_hyp"], "n_centres": 10, "H": H}
+    base = ae.make_objective(CARTPOLE, d["X"], d["Y"], **kw)
+    theta0 = base.rbf_params(d["centres"], d["targets"], d["log_lengthscales"])
+    free = optimize_policy(base, theta0, method="bfgs-wp", max_iter=40)
+    cons = ae.make_objective(CARTPOLE, d["X"], d["Y"], **kw, constraints=[("x", -LIMIT, LIMIT)],
+                             risk=RISK)
+    return base, cons, free
+
+
+def test_ipopt_keeps_the_bounds_the_unconstrained_optimum_breaks(instance):
+    base, cons, free = instance
+    assert _band(base, free.theta) > LIMIT + 0.1  # the swing-up uses more track
+    res = optimize_policy(cons, free.theta, method="ipopt", max_iter=40)
+    assert res.restored  # its start was infeasible, so restoration ran first
+    assert res.feasible and res.min_margin >= 0
+    assert _band(base, res.theta) <= LIMIT  # every step, from M and Sigma directly
+    # still a swing-up attempt: lower J than doing nothing (J = H where the cost saturates)
+    assert res.J == pytest.approx(cons.breakdown(res.theta)["J"], rel=1e-12)
+    assert free.J < res.J < H - 1.0
+
+
+def test_the_penalty_search_beside_it_lowers_the_violation(instance):
+    base, cons, free = instance
+    res = optimize_policy(cons.with_penalty(1000.0), free.theta, method="bfgs-wp",
+                          max_iter=40)
+    b = cons.breakdown(res.theta)
+    assert res.feasible is not None and res.min_margin == pytest.approx(
+        np.min(b["margin"]) / LIMIT, rel=1e-9)
+    assert _band(base, res.theta) < _band(base, free.theta) - 0.1
+    assert b["penalty"] < cons.breakdown(free.theta)["penalty"] / 100
+
+
+class _Counting:
+    """An objective whose constraint passes are logged with the point they were made at."""
+
+    def __init__(self, obj):
+        self.obj, self.log = obj, []
+        self.n_params, self.n_constraint_rows = obj.n_params, obj.n_constraint_rows
+
+    def constraint_values(self, x):
+        self.log.append(("value", np.asarray(x).tobytes()))
+        return self.obj.constraint_values(x)
+
+    def constraint_derivs(self, x):
+        self.log.append(("deriv", np.asarray(x).tobytes()))
+        return self.obj.constraint_derivs(x)
+
+    def violation_value_and_grad(self, x, shift):
+        return self.obj.violation_value_and_grad(x, shift)
+
+
+def test_each_ipopt_request_evaluates_the_graph_once(instance):
+    """IPOPT asks for f and g (and for grad f and dg) separately; the graph runs once for
+    each point and kind, never twice."""
+    _, cons, _ = instance
+    counting = _Counting(cons)
+    r = ipopt_constrained(counting, cons.initial_params(), 8)
+    kinds = [k for k, _ in counting.log]
+    assert len(counting.log) == len(set(counting.log))  # no point evaluated twice
+    assert kinds.count("value") == r.n_value and kinds.count("deriv") == r.n_deriv
+    assert r.n_deriv >= r.n_iter > 0
+
+
+def test_evaluations_answer_values_from_a_derivative_pass():
+    calls = []
+
+    class Obj:
+        def constraint_values(self, x):
+            calls.append("v")
+            return {"J": 1.0, "g": np.ones(2)}
+
+        def constraint_derivs(self, x):
+            calls.append("d")
+            return 1.0, np.zeros(3), np.ones(2), np.zeros((2, 3))
+
+    ev = Evaluations(Obj())
+    x = np.zeros(3)
+    ev.values(x), ev.values(x), ev.derivs(x), ev.derivs(x), ev.values(x)
+    ev.derivs(x + 1), ev.values(x + 1)
+    assert calls == ["v", "d", "d"]
+
+
+def test_the_best_point_is_the_lowest_feasible_one_else_the_least_violating():
+    b = FeasibleBest()
+    b.record(np.array([0.0]), 5.0, np.array([-0.3, 1.0]))
+    b.record(np.array([1.0]), 3.0, np.array([-0.5]))  # lower J, more violation: not taken
+    assert b.x[0] == 0.0 and not b.feasible
+    b.record(np.array([2.0]), 9.0, np.array([0.0, 2.0]))  # feasible beats infeasible
+    b.record(np.array([3.0]), 1.0, np.array([-1e-9]))  # infeasible never replaces it
+    b.record(np.array([4.0]), 8.0, np.array([0.1]))
+    b.record(np.array([5.0]), np.nan, np.array([0.5]))
+    assert b.x[0] == 4.0 and b.J == 8.0 and b.feasible
+    assert b.history == [5.0, 3.0, 9.0, 1.0, 8.0, np.inf]
