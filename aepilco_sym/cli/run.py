@@ -21,7 +21,7 @@ from ..problems import PROBLEMS, load_problem
 from ..runs import folder
 from ..runs.evaluate import EVAL
 from ..runs.runner import run_to_folder
-from .args import finite, int_at_least
+from .args import constraint_spec, finite, int_at_least, risk
 from .env import env_source
 
 #: Options a resumed run may change: they only say when the run ends.
@@ -30,7 +30,8 @@ RESUMABLE = ("trials", "stop_after_success")
 SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "auto_fraction",
             "trials", "seed",
             "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
-            "n_centres", "backend", "c_objective", "gp_stop_window", "gp_stop_rtol")
+            "n_centres", "backend", "c_objective", "gp_stop_window", "gp_stop_rtol",
+            "constraints", "risk", "penalty_weight")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -100,6 +101,17 @@ def add_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--c-objective", action="store_true",
                      help="optimise with the code-generated C objective (compiled once per "
                      "shape); same numbers")
+    run.add_argument("--constraint", dest="constraints", type=constraint_spec,
+                     action="append", metavar="STATE:LO:HI",
+                     help="keep the predicted STATE (a state name or index) within [LO, HI] "
+                     "with probability >= 1 - RISK at every step (repeatable); default: the "
+                     "system's own constraints, if any")
+    run.add_argument("--risk", type=risk, metavar="EPS",
+                     help="per-step risk of leaving the bounds, in (0, 0.5) (default 0.05: "
+                     "mean +- 1.96 std inside)")
+    run.add_argument("--penalty-weight", type=finite("--penalty-weight"), metavar="RHO",
+                     help="the BFGS searches: weight of the constraint penalty (default 100; "
+                     "ipopt takes them as constraints)")
     run.add_argument("--out", type=Path, default=None,
                      help="run folder (default runs/SYSTEM-METHOD-seedS); rerunning into it "
                      "continues after the last finished trial")
@@ -111,6 +123,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "N start states and report the share it solves (default 100; 0: skip)")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     return run
+
+
+def _option(setting: str) -> str:
+    """The option name of a setting (--constraint is repeated into 'constraints')."""
+    return "constraint" if setting == "constraints" else setting.replace("_", "-")
 
 
 def _given(a, name: str) -> bool:
@@ -131,13 +148,14 @@ def _new_run(a, ap):
         if a.env is not None:
             problem, collect = env_source(a.env, problem)
         config.alpha_0(problem.default_alpha)
+        cons = config.constraint_set(problem)
     except ValueError as exc:
         ap.error(str(exc))
     if collect is None and problem.ode is None:
         ap.error(f"system {problem.name!r} has no ODE (ode=None), so the built-in plant "
                  f"cannot run it; learn it through its environment: aepilco run --env ID "
                  f"{a.system}")
-    tag = "" if a.env is None else "-env"
+    tag = ("" if a.env is None else "-env") + ("" if cons is None else "-constrained")
     out = a.out or Path("runs") / f"{problem.name}{tag}-{config.method}-seed{config.seed}"
     return problem, config, out, a.env, collect
 
@@ -147,7 +165,7 @@ def _resumed_run(a, ap):
     given = [k for k in (*SETTINGS, "out", "env") if k not in RESUMABLE and _given(a, k)]
     if given:
         ap.error("--resume continues the run with its own settings; only --trials and "
-                 f"--stop-after-success may be given, not --{given[0].replace('_', '-')}")
+                 f"--stop-after-success may be given, not --{_option(given[0])}")
     collect = None
     try:
         saved = folder.read_run(a.resume)
@@ -171,7 +189,17 @@ def _summary_line(rec: TrialRecord) -> str:
             f"predicted {rec.pred_cost.sum():6.2f}"
             + (f" explore {rec.J_explore:+.2f}" if rec.alpha and rec.J_explore is not None
                else "")
-            + f" real {rec.real_cost.sum():6.2f} | {'SOLVED' if rec.success else 'not solved'}")
+            + f" real {rec.real_cost.sum():6.2f} | {'SOLVED' if rec.success else 'not solved'}"
+            + _constraint_text(rec))
+
+
+def _constraint_text(rec: TrialRecord) -> str:
+    """' | margin M, outside K' of a constrained trial: the smallest predicted margin and the
+    real steps outside the bounds; '' otherwise."""
+    if rec.real_violations is None:
+        return ""
+    margin = "" if rec.pred_margin is None else f"margin {np.min(rec.pred_margin):+.3f}, "
+    return f" | {margin}outside {int(np.sum(rec.real_violations))}"
 
 
 def final_summary(records: list[TrialRecord], dt: float) -> str:
@@ -189,7 +217,13 @@ def final_summary(records: list[TrialRecord], dt: float) -> str:
         head = (f"trials to success: {first}{' (stayed solved)' if stayed else ''}; "
                 f"interaction to success {seconds([r for r in records if r.trial <= first]):.1f}"
                 f" s (whole run {seconds(records):.1f} s)")
-    return f"{head}; mean wall time per trial {wall:.1f} s"
+    note = ""
+    if ctrl and ctrl[0].real_violations is not None:
+        n_out = sum(int(np.sum(r.real_violations)) for r in ctrl)
+        bad = sum(int(np.sum(r.real_violations) > 0) for r in ctrl)
+        note = (f"; real steps outside the constraints: {n_out} in {bad} of {len(ctrl)} "
+                "controlled trials")
+    return f"{head}; mean wall time per trial {wall:.1f} s{note}"
 
 
 def cmd_run(a, ap) -> int:

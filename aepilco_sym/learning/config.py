@@ -13,9 +13,12 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from ..gp.settings import GPTrainSettings
+from ..objective.constraints import risk_z
 from ..objective.numeric import RUNTIME_BACKENDS
 from ..objective.terms import EXPLORATION_MODES
 from ..policy.make import POLICY_KINDS
+from ..problems.base import Problem
+from ..problems.constraints import ConstraintSet, canonical_spec
 from ..util.validate import finite_scalar, integer
 from .optimizer import METHODS as OPTIMIZERS
 from .records import TrialRecord, trials_to_success
@@ -111,6 +114,18 @@ class LearnerConfig:
     stop_after_success: int | None = None
     """End the run this many trials after its first successful trial (0 = at it); None =
     always run all ``trials``. Saves compute where only trials-to-success is wanted."""
+    constraints: tuple | None = None
+    """Chance constraints on the predicted states, each (state, lo, hi) or (weights, lo, hi,
+    label) (problems/constraints.py): state a name or an index of the ODE state, or weights
+    over the augmented state. None = the system's own (Problem.constraints); () = none."""
+    risk: float = 0.05
+    """Per-step risk eps in (0, 0.5): every constrained quantity stays in its bounds with
+    predicted probability >= 1 - eps at each step (mean +- z std inside, z = Phi^-1(1 -
+    eps/2); objective/constraints.py)."""
+    penalty_weight: float = 100.0
+    """rho: with constraints, the BFGS searches and L-BFGS-B minimise J + rho P, P the summed
+    squared negative margins in units of each half-width (IPOPT takes the constraints as
+    constraints and ignores rho)."""
 
     def __post_init__(self):
         for name, allowed in (("method", METHODS), ("optimizer", OPTIMIZERS),
@@ -169,6 +184,28 @@ class LearnerConfig:
         if not finite_scalar(self.gp_stop_rtol, "gp_stop_rtol") >= 0:
             raise ValueError(f"gp_stop_rtol must be >= 0, got {self.gp_stop_rtol}")
         SuccessRule(self.success_threshold, self.success_hold)
+        if self.constraints is not None:
+            if isinstance(self.constraints, str) or not isinstance(self.constraints,
+                                                                   Sequence):
+                raise ValueError(f"constraints must be a sequence of (state, lo, hi), got "
+                                 f"{self.constraints!r}")
+            object.__setattr__(self, "constraints",
+                               tuple(canonical_spec(c) for c in self.constraints))
+        risk_z(self.risk)
+        if not finite_scalar(self.penalty_weight, "penalty_weight") >= 0:
+            raise ValueError(f"penalty_weight must be >= 0, got {self.penalty_weight}")
+        if self.c_objective and self.constraints:
+            raise ValueError("c_objective: the generated C objective has no constraints")
+
+    def constraint_set(self, problem: Problem) -> ConstraintSet | None:
+        """The run's constraints resolved against ``problem`` (None when there are none);
+        ValueError naming an unknown state."""
+        specs = problem.constraints if self.constraints is None else self.constraints
+        if not specs:
+            return None
+        if self.c_objective:
+            raise ValueError("c_objective: the generated C objective has no constraints")
+        return problem.constraint_set(specs)
 
     def stall(self) -> tuple[int, float] | None:
         """The search's progress rule for optimize_policy, or None."""

@@ -8,6 +8,11 @@ distribution (plant.simulator), or any other, such as a Gymnasium environment
 (envs.env_rollouts; this layer does not import gymnasium). Every trial draws its random
 numbers from its own generator, ``default_rng([seed, trial])``, so a run resumed from saved
 records gives the same numbers as an uninterrupted one.
+
+With chance constraints (LearnerConfig.constraints, or the system's own) every policy search
+keeps the predicted states within their bounds (IPOPT: as constraints; the BFGS searches: as
+the penalty rho P), and every record holds the predicted margins of the policy kept and the
+real violations of its rollouts (the random rollouts' too: they are not constrained).
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ from ..problems.base import Problem
 from .auto_alpha import auto_alpha
 from .config import LearnerConfig
 from .optimizer import optimize_policy
-from .records import TrialRecord
+from .records import TrialRecord, rollout_violations
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +64,23 @@ def _nan_vec(n: int) -> np.ndarray:
     return np.full(n, np.nan)
 
 
+def _constraint_fields(parts: dict, res) -> dict:
+    """The record's predicted-constraint fields from a breakdown and a search result."""
+    if "margin" not in parts:
+        return {}
+    return {"pred_margin": parts["margin"], "pred_con_mean": parts["con_mu"],
+            "pred_con_std": parts["con_sd"], "penalty": parts["penalty"],
+            "opt_feasible": res.feasible, "opt_restored": res.restored}
+
+
+def _violation_fields(cons, problem: Problem, rolls) -> dict:
+    """The record's real-violation fields (none without constraints)."""
+    if cons is None:
+        return {}
+    count, worst = rollout_violations(cons, problem, rolls)
+    return {"real_violations": count, "real_violation_max": worst}
+
+
 def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord] = (),
           progress: Callable[[int, int, float], None] | None = None,
           collect: Collect | None = None) -> Iterator[TrialRecord]:
@@ -80,6 +102,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                          f"{collect!r}")
     rule = config.success_rule()
     config.alpha_0(p.default_alpha)  # an AEPILCO run without a weight fails here, not later
+    cons = config.constraint_set(p)  # and an unknown constrained state
     H = p.horizon
     history = list(history)
     if history and history[0].trial != 0:
@@ -92,7 +115,8 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         nan = _nan_vec(H)
         rec = TrialRecord(0, 0, 0.0, 0.0, 0.0, time.perf_counter() - t, "random", 0, 0,
                           math.nan, math.nan, nan, nan, rolls[-1].cost[1:],
-                          rolls[-1].x_true[-1], rule(rolls[-1].cost[1:]), rolls)
+                          rolls[-1].x_true[-1], rule(rolls[-1].cost[1:]), rolls,
+                          **_violation_fields(cons, p, rolls))
         history.append(rec)
         yield rec
     rollouts = [r for rec in history for r in rec.rollouts]
@@ -114,7 +138,9 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
                              literal_sign=config.literal_sign, backend=config.backend,
                              policy=make_policy(p, config.policy, config.n_centres),
-                             exploration=config.exploration)
+                             exploration=config.exploration, constraints=cons,
+                             risk=config.risk,
+                             penalty=0.0 if config.optimizer == "ipopt" else config.penalty_weight)
         theta0 = obj.initial_params() if theta is None else theta
         if config.alpha_auto:
             solved = sum(r.success for r in history if r.trial > 0)
@@ -144,7 +170,8 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                           rule(real), [roll], hyp, Xu, theta, parts["logdet"],
                           opt_failed=res.n_failed, exploration=config.exploration,
                           J_cost=parts["cost"], J_explore=parts["explore"],
-                          pred_info=parts["info"])
+                          pred_info=parts["info"], **_constraint_fields(parts, res),
+                          **_violation_fields(cons, p, [roll]))
         rollouts.append(roll)
         history.append(rec)
         log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)

@@ -222,7 +222,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
     out = Path(out)
     arrays = {"pred_cost": rec.pred_cost, "pred_cost_std": rec.pred_cost_std,
               "real_cost": rec.real_cost, "final_state": rec.final_state}
-    for name in ("hyp", "Xu", "theta", "pred_logdet", "pred_info"):
+    for name in ("hyp", "Xu", "theta", "pred_logdet", "pred_info", *CONSTRAINT_ARRAYS):
         if getattr(rec, name) is not None:
             arrays[name] = getattr(rec, name)
     for i, r in enumerate(rec.rollouts):
@@ -234,6 +234,13 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
     lines = [ln for ln in _read_lines(out) if json.loads(ln)["trial"] < rec.trial]
     lines.append(json.dumps(rec.summary() | {"n_rollouts": len(rec.rollouts)}))
     atomic_write(out / TRIALS, ("\n".join(lines) + "\n").encode())
+
+
+#: a constrained run's per-trial arrays (learning/records.py), absent in other folders
+CONSTRAINT_ARRAYS = ("pred_margin", "pred_con_mean", "pred_con_std", "real_violations",
+                     "real_violation_max")
+#: its scalars, kept in trials.jsonl only
+CONSTRAINT_SCALARS = ("penalty", "opt_feasible", "opt_restored")
 
 
 def _read_lines(out: Path) -> list[str]:
@@ -258,7 +265,7 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                                        "J0", "J", "success")}
         fields["J0"], fields["J"] = (float("nan") if v is None else v
                                      for v in (fields["J0"], fields["J"]))
-        for name in ("opt_failed", "exploration", "J_cost", "J_explore"):
+        for name in ("opt_failed", "exploration", "J_cost", "J_explore", *CONSTRAINT_SCALARS):
             fields[name] = meta.get(name)  # absent in older run folders
         if arrays:
             npz = Path(out) / f"trial_{k:03d}.npz"
@@ -275,22 +282,28 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
         else:
             arr = {name: _json_array(meta.get(name)) for name in
                    ("pred_cost", "pred_cost_std", "real_cost", "final_state", "pred_logdet",
-                    "pred_info")}
+                    "pred_info", *CONSTRAINT_ARRAYS)}
             rolls = []
+        if arr.get("real_violations") is not None:
+            arr["real_violations"] = arr["real_violations"].astype(np.int64)
         recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
                                 pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
                                 final_state=arr["final_state"], rollouts=rolls,
                                 hyp=arr.get("hyp"), Xu=arr.get("Xu"), theta=arr.get("theta"),
                                 pred_logdet=arr.get("pred_logdet"),
-                                pred_info=arr.get("pred_info")))
+                                pred_info=arr.get("pred_info"),
+                                **{name: arr.get(name) for name in CONSTRAINT_ARRAYS}))
     return recs
 
 
 def _json_array(values) -> np.ndarray | None:
-    """A list from trials.jsonl (None for NaN) as a float array; None stays None."""
+    """A (nested) list from trials.jsonl (None for NaN) as a float array; None stays None."""
     if values is None:
         return None
-    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+    def nan(v):
+        return [nan(x) for x in v] if isinstance(v, list) else (np.nan if v is None else v)
+    return np.array(nan(values), dtype=float)
 
 
 def remove_if_unused(out: Path) -> None:

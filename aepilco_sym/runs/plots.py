@@ -1,4 +1,5 @@
-"""Figures of a run (PNG): predicted vs real cost, state trajectories, learning curve.
+"""Figures of a run (PNG): predicted vs real cost, state trajectories, learning curve, and for
+a constrained run the constrained states against their bounds.
 
 Figure functions only read records; they never change them. The rollout animation needs the
 problem's ``draw``; every other figure works for any problem.
@@ -47,6 +48,39 @@ def plot_predicted_cost(pred_cost: np.ndarray, pred_cost_std: np.ndarray, proble
     ax.plot(t, pred_cost, "-o", ms=3, label="predicted E[c]")
     ax.set(xlabel="time (s)", ylabel="cost", ylim=(-0.05, 1.05), title=title)
     ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_constraints(rec: TrialRecord, problem: Problem, constraints, z: float,
+                     path: Path) -> None:
+    """Per constraint (problems.ConstraintSet): the predicted mean of the constrained s_t with
+    its mean +- z std band (what the search kept inside the bounds), the bounds, and s_t of
+    the trial's (last) real rollout with every step outside them marked."""
+    nc = constraints.n
+    t = np.arange(1, rec.pred_con_mean.shape[1] + 1) * problem.dt
+    fig, axes = plt.subplots(nc, 1, figsize=(7, 3.2 * nc), sharex=True, squeeze=False)
+    real = constraints.values(problem.augment(rec.rollouts[-1].x_true[1:])) if rec.rollouts \
+        else None  # (H, nc); a summary-only record has no rollout
+    for j, ax in enumerate(axes[:, 0]):
+        mu, sd = rec.pred_con_mean[j], rec.pred_con_std[j]
+        ax.fill_between(t, mu - z * sd, mu + z * sd, alpha=0.25,
+                        label=f"predicted mean +- {z:.2f} std")
+        ax.plot(t, mu, "-o", ms=3, label="predicted mean")
+        for b in (constraints.lo[j], constraints.hi[j]):
+            ax.axhline(b, color="k", ls="--", lw=1)
+        if real is not None:
+            s = real[:, j]
+            out = (s < constraints.lo[j]) | (s > constraints.hi[j])
+            ax.plot(t, s, "-*", ms=4, label="real (true state)")
+            ax.plot(t[out], s[out], "rx", ms=9, mew=2, label=f"outside ({int(out.sum())})")
+        ax.set_ylabel(constraints.labels[j])
+        ax.set_title(f"{problem.name}, trial {rec.trial}: {constraints.labels[j]} in "
+                     f"[{constraints.lo[j]:g}, {constraints.hi[j]:g}], smallest predicted "
+                     f"margin {np.min(rec.pred_margin[j]):+.3g}", fontsize=9)
+        ax.legend(loc="best", fontsize=7)
+    axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

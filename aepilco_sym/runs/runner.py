@@ -11,12 +11,13 @@ from pathlib import Path
 from ..learning.config import LearnerConfig
 from ..learning.loop import learn
 from ..learning.records import TrialRecord, trials_to_success
+from ..objective.constraints import risk_z
 from ..plant import Collect
 from ..problems import load_problem
 from ..problems.base import Problem
 from . import folder
 from .evaluate import EVAL, evaluate_run
-from .plots import animate_rollout, plot_cost, plot_learning_curve, plot_states
+from .plots import animate_rollout, plot_constraints, plot_cost, plot_learning_curve, plot_states
 
 
 def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: bool = True,
@@ -42,6 +43,7 @@ def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: 
         raise ValueError(f"env_id must be a Gymnasium id, got {env_id!r}")
     folder.check_run(out, problem, config, env_id)  # refuse before creating anything
     config.alpha_0(problem.default_alpha)  # an AEPILCO run without a weight: before, too
+    config.constraint_set(problem)  # and an unknown constrained state
     created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -66,6 +68,7 @@ def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: 
 def _continue(problem, config, out, records, plots, progress, on_record, collect
               ) -> list[TrialRecord]:
     """Learn on after ``records`` (read from ``out`` under its lock), saving each trial."""
+    cons = config.constraint_set(problem)
     for rec in learn(problem, config, history=list(records), progress=progress,
                      collect=collect):
         folder.save_trial(out, rec)
@@ -76,6 +79,9 @@ def _continue(problem, config, out, records, plots, progress, on_record, collect
             plot_cost(rec, problem, out / "cost_latest.png")
             plot_states(rec, problem, out / "states_latest.png")
             plot_learning_curve(records, problem, out / "learning_curve.png")
+            if cons is not None:
+                plot_constraints(rec, problem, cons, risk_z(config.risk),
+                                 out / "constraints_latest.png")
     if (plots and problem.draw is not None and len(records) > 1
             and records[-1].trial > _gif_trial(out)):
         animate_rollout(records[-1], problem, out / "rollout_latest.gif")

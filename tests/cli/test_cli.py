@@ -42,12 +42,32 @@ def run_cli(args):
     ["run", "aepilco_sym.problems:NOTHING"],
     ["run", "aepilco_sym.problems:PROBLEMS"],  # not a Problem
     ["run"],
+    ["run", "cartpole", "--constraint", "q:-1:1"],
+    ["run", "cartpole", "--constraint", "x:1:-1"],
+    ["run", "cartpole", "--constraint", "9:-1:1"],
+    ["run", "cartpole", "--constraint", "x:-1"],
+    ["run", "cartpole", "--constraint", "x:low:1"],
+    ["run", "cartpole", "--constraint", "x:-1:1", "--c-objective"],
+    ["run", "cartpole", "--risk", "0.5"],
+    ["run", "cartpole", "--risk", "0"],
+    ["run", "cartpole", "--penalty-weight", "-1"],
 ])
 def test_bad_arguments_exit_2(args, tmp_path, capsys):
     assert run_cli([*args, "--out", str(tmp_path / "x")]) == 2
     assert not (tmp_path / "x").exists()
     err = capsys.readouterr().err
     assert "error:" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--constraint", "q:-1:1"], "unknown state 'q'; the states are x, xd, thd, th"),
+    (["--constraint", "x:0.2:-0.2"], "LO must be below HI, got LO = 0.2, HI = -0.2"),
+    (["--constraint", "x:-0.2:0.2", "--risk", "0.7"], r"--risk must be in \(0, 0.5\)"),
+])
+def test_bad_constraints_name_the_value(args, message, tmp_path, capsys):
+    assert run_cli(["run", "cartpole", *args, "--out", str(tmp_path / "x")]) == 2
+    assert not (tmp_path / "x").exists()
+    assert re.search(message, capsys.readouterr().err)
 
 
 def test_an_unwritable_out_is_a_clear_error(capsys):
