@@ -14,6 +14,7 @@ from tqdm import tqdm
 from ..learning.config import METHODS, LearnerConfig
 from ..learning.optimizer import METHODS as OPTIMIZERS
 from ..learning.records import TrialRecord, trials_to_success
+from ..objective.constraints import CONSTRAINT_FORMS
 from ..objective.numeric import RUNTIME_BACKENDS
 from ..objective.terms import EXPLORATION_MODES
 from ..policy.make import POLICY_KINDS
@@ -31,7 +32,7 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "trials", "seed",
             "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
             "n_centres", "backend", "c_objective", "gp_stop_window", "gp_stop_rtol",
-            "constraints", "risk", "penalty_weight")
+            "constraints", "risk", "constraint_form", "penalty_weight")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -109,6 +110,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--risk", type=risk, metavar="EPS",
                      help="per-step risk of leaving the bounds, in (0, 0.5) (default 0.05: "
                      "mean +- 1.96 std inside)")
+    run.add_argument("--constraint-form", choices=CONSTRAINT_FORMS,
+                     help="ipopt's constraint rows: step (every step's margin, the default) or "
+                     "smooth (a soft minimum over the horizon per constraint: conservative, "
+                     "cheaper)")
     run.add_argument("--penalty-weight", type=finite("--penalty-weight"), metavar="RHO",
                      help="the BFGS searches: weight of the constraint penalty (default 100; "
                      "ipopt takes them as constraints)")
@@ -218,7 +223,7 @@ def final_summary(records: list[TrialRecord], dt: float) -> str:
                 f"interaction to success {seconds([r for r in records if r.trial <= first]):.1f}"
                 f" s (whole run {seconds(records):.1f} s)")
     note = ""
-    if ctrl and ctrl[0].real_violations is not None:
+    if ctrl and getattr(ctrl[0], "real_violations", None) is not None:
         n_out = sum(int(np.sum(r.real_violations)) for r in ctrl)
         bad = sum(int(np.sum(r.real_violations) > 0) for r in ctrl)
         note = (f"; real steps outside the constraints: {n_out} in {bad} of {len(ctrl)} "

@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from ..gp.settings import GPTrainSettings
-from ..objective.constraints import risk_z
+from ..objective.constraints import CONSTRAINT_FORMS, risk_z
 from ..objective.numeric import RUNTIME_BACKENDS
 from ..objective.terms import EXPLORATION_MODES
 from ..policy.make import POLICY_KINDS
@@ -122,13 +122,18 @@ class LearnerConfig:
     """Per-step risk eps in (0, 0.5): every constrained quantity stays in its bounds with
     predicted probability >= 1 - eps at each step (mean +- z std inside, z = Phi^-1(1 -
     eps/2); objective/constraints.py)."""
+    constraint_form: str = "step"
+    """IPOPT's constraint rows (objective/constraints.py): 'step' (every step's margin) or
+    'smooth' (one soft minimum over the horizon per constraint, conservative)."""
     penalty_weight: float = 100.0
     """rho: with constraints, the BFGS searches and L-BFGS-B minimise J + rho P, P the summed
-    squared negative margins in units of each half-width (IPOPT takes the constraints as
-    constraints and ignores rho)."""
+    squared negative margins in units of each half-width; IPOPT takes the constraints as
+    constraints, and minimises J + rho P only to restore an infeasible start
+    (learning/constrained.py)."""
 
     def __post_init__(self):
         for name, allowed in (("method", METHODS), ("optimizer", OPTIMIZERS),
+                              ("constraint_form", CONSTRAINT_FORMS),
                               ("policy", POLICY_KINDS), ("backend", RUNTIME_BACKENDS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")

@@ -12,13 +12,22 @@ pass (Objective.constraint_values) and grad f and dg/dtheta from one forward-and
 a casadi.Callback whose Jacobian is another Callback, so CasADi builds no derivative graph of
 its own.
 
-Start: the previous policy (warm start). If it violates a predicted bound (the new model
-predicts differently), a feasibility-restoring start first: BFGS (bfgs-wp) on
-P_s = sum max(0, RESTORE_SHIFT - g)^2 alone, ended as soon as P_s = 0 (every scaled margin
->= RESTORE_SHIFT) or after RESTORE_MAX line searches; a descent from the previous policy that
-stops at the first feasible point changes that policy no more than it must. IPOPT then starts
-from the restored point (or, if none was feasible, from the least-violating one: IPOPT's own
-restoration phase takes over).
+Start: the penalty search's point. From the previous policy (warm start) the penalty search
+runs first, BFGS (bfgs-wp) on J + rho P with the search's budget (rho: the objective's penalty
+weight, or RESTORE_RHO); it ends at a low J a few millimetres inside or outside the bounds,
+and IPOPT then enforces them exactly from there. When that point is infeasible, it is the
+feasibility-restoring start (``restored``). IPOPT alone was measured to do worse on both
+counts (README, "Safe policy search"): from a feasible warm start it left the feasible region
+at once and ended, feasible again, at a higher J than the penalty search's; and the two
+restorations tried first (descent on the violation alone, or on the merit ended at its first
+point inside the bounds) led in the first trials to policies that keep the pole hanging,
+where the saturating cost is flat and IPOPT never left. IPOPT's filter is kept near the
+feasible region (theta_max_fact THETA_MAX_FACT: trial points violating the bounds by more
+than that, in half-widths summed over rows, are rejected).
+
+IPOPT runs at most ``max_iter`` iterations inside a box of +-TRUST around its start, and
+stops earlier (User_Requested_Stop) once the best feasible J has improved by less than
+STALL_TOL (relative) over STALL_WINDOW iterations.
 
 Returned point: the lowest J among the iterates whose margins are all >= 0 (IPOPT's
 intermediate iterates can be infeasible); if none is, the least-violating one, reported as
@@ -40,19 +49,33 @@ from .bfgs import PRESETS, bfgs_wolfe
 #: lower bound IPOPT is given for every scaled margin: its constraint tolerance (1e-4 by
 #: default) then cannot leave a margin below 0 at a point it calls converged
 LBG = 1e-3
-#: scaled margin the restoration start aims at (5 % of the half-width inside the bounds)
-RESTORE_SHIFT = 0.05
-#: line searches the restoration start may take
-RESTORE_MAX = 50
+#: weight of the violation in the restoration's merit where the objective has none
+#: (the BFGS searches' default rho)
+RESTORE_RHO = 100.0
+#: IPOPT's theta_max_fact: the largest constraint violation its filter accepts, relative
+#: to max(1, the start's)
+THETA_MAX_FACT = 0.1
+#: IPOPT's progress rule: stop once the best feasible J improved by less than STALL_TOL
+#: (relative) over STALL_WINDOW iterations
+STALL_WINDOW, STALL_TOL = 10, 1e-4
+#: IPOPT's box around its start: every parameter within +-TRUST of it (the RBF policy's
+#: parameters are O(1); without the box IPOPT took steps of length 2000 into regions where
+#: its restoration phase could not find the bounds again)
+TRUST = 1.0
+#: what IPOPT is told at a point where J or a margin is not finite: J = FAILED_F and every
+#: margin -FAILED_F, which its filter line search rejects (it then shortens the step) where
+#: a NaN would end the search (Invalid_Number_Detected)
+FAILED_F = 1e10
 
 
 class Evaluations:
     """The objective's constraint passes, cached for the last point (module docstring).
-    ``n_value`` / ``n_deriv`` count the forward and the derivative passes made."""
+    ``n_value`` / ``n_deriv`` count the forward and the derivative passes made, ``n_failed``
+    the answers that were not finite."""
 
     def __init__(self, objective):
         self.obj = objective
-        self.n_value = self.n_deriv = 0
+        self.n_value = self.n_deriv = self.n_failed = 0
         self._vkey = self._dkey = None
         self._val = self._der = None
 
@@ -64,7 +87,7 @@ class Evaluations:
         if key != self._vkey:
             cv = self.obj.constraint_values(x)
             self.n_value += 1
-            self._vkey, self._val = key, (cv["J"], cv["g"])
+            self._vkey, self._val = key, (cv["J"], cv["rows"])
         return self._val
 
     def derivs(self, x: np.ndarray):
@@ -99,6 +122,10 @@ class _NLPJacobian(ca.Callback):
 
     def eval(self, arg):
         J, dJ, g, jac = self.ev.derivs(np.array(arg[0]).ravel())
+        if not (np.all(np.isfinite(dJ)) and np.all(np.isfinite(jac))):
+            self.ev.n_failed += 1
+            dJ, jac = np.nan_to_num(dJ, posinf=0, neginf=0), np.nan_to_num(jac, posinf=0,
+                                                                          neginf=0)
         return [dJ[None, :], jac]
 
 
@@ -125,7 +152,10 @@ class _NLP(ca.Callback):
 
     def eval(self, arg):
         J, g = self.ev.values(np.array(arg[0]).ravel())
-        return [J, g]  # a NaN here makes IPOPT shorten its step (show_eval_warnings off)
+        if not (np.isfinite(J) and np.all(np.isfinite(g))):  # e.g. exp() overflow far out
+            self.ev.n_failed += 1
+            return [FAILED_F, np.full(self.m, -FAILED_F)]  # the filter rejects it: backtrack
+        return [J, g]
 
     def has_jacobian(self):
         return True
@@ -136,7 +166,8 @@ class _NLP(ca.Callback):
 
 
 class _Iterates(ca.Callback):
-    """IPOPT iteration callback: hands every iterate (x, f, g) to ``record``."""
+    """IPOPT iteration callback: hands every iterate (x, f, g) to ``record``; a true answer
+    stops IPOPT."""
 
     def __init__(self, n: int, m: int, record: Callable):
         ca.Callback.__init__(self)
@@ -161,8 +192,8 @@ class _Iterates(ca.Callback):
         return ca.Sparsity.dense(size[name]) if name in size else ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        self.record(np.array(arg[0]).ravel(), float(arg[1]), np.array(arg[2]).ravel())
-        return [0]
+        stop = self.record(np.array(arg[0]).ravel(), float(arg[1]), np.array(arg[2]).ravel())
+        return [1 if stop else 0]
 
 
 @dataclass
@@ -173,13 +204,15 @@ class FeasibleBest:
     J: float = math.inf
     g_min: float = -math.inf  # smallest scaled margin at x
     history: list = field(default_factory=list)  # J of every iterate recorded
+    best_feasible: list = field(default_factory=list)  # best feasible J after each record
 
     def record(self, x, J: float, g: np.ndarray) -> None:
         J = float(J)
         gmin = float(np.min(g)) if np.all(np.isfinite(g)) else -math.inf
-        self.history.append(J if math.isfinite(J) else math.inf)
         if not math.isfinite(J):
+            self._skip()
             return
+        self.history.append(J)
         feasible, was = gmin >= 0, self.g_min >= 0
         if feasible and was:
             better = J < self.J
@@ -189,10 +222,23 @@ class FeasibleBest:
             better = gmin > self.g_min  # the least violation
         if self.x is None or better:
             self.x, self.J, self.g_min = np.array(x, float, copy=True), J, gmin
+        self.best_feasible.append(self.J if self.feasible else math.inf)
+
+    def _skip(self) -> None:
+        self.history.append(math.inf)
+        self.best_feasible.append(self.J if self.feasible else math.inf)
 
     @property
     def feasible(self) -> bool:
         return self.g_min >= 0
+
+    def stalled(self, window: int = STALL_WINDOW, tol: float = STALL_TOL) -> bool:
+        """Whether a feasible point is known and the best feasible J improved by less than
+        ``tol`` (relative) over the last ``window`` records."""
+        b = self.best_feasible
+        if len(b) <= window or not math.isfinite(b[-1 - window]):
+            return False
+        return b[-1 - window] - b[-1] < tol * abs(b[-1 - window])
 
 
 @dataclass
@@ -205,40 +251,41 @@ class ConstrainedResult:
     n_iter: int
     n_value: int  # forward passes (f and g together)
     n_deriv: int  # derivative passes (grad f and dg/dtheta together)
-    restored: bool  # whether the start was infeasible and restoration ran
-    n_restore: int  # evaluations the restoration made
+    n_failed: int  # of those, answers with a non-finite value (told to IPOPT as FAILED_F)
+    restored: bool  # whether IPOPT's start (the penalty search's point) was infeasible
+    n_restore: int  # evaluations the penalty search made
+    J0: float  # J at theta0 (without penalty)
 
 
-def restore_feasibility(objective, theta0: np.ndarray, g0_min: float, callback=None):
-    """(start, restored, evaluations): theta0 if its margins are all >= 0, else the result of
-    the restoration descent (module docstring)."""
-    if g0_min >= 0:
-        return theta0, False, 0
-    tr = BestTracker(lambda x: objective.violation_value_and_grad(x, RESTORE_SHIFT),
-                     callback, warn=True)
-    bfgs_wolfe(tr, theta0, RESTORE_MAX, PRESETS["bfgs-wp"], stop=lambda it, f: f <= 0.0)
-    start = theta0 if tr.best_x is None else tr.best_x
-    return start, True, len(tr.history)
+def penalty_start(objective, theta0: np.ndarray, budget: int) -> tuple[np.ndarray, int]:
+    """(start, evaluations): the best point of the penalty search from theta0, ``budget`` line
+    searches (module docstring)."""
+    rho = objective.penalty if objective.penalty > 0 else RESTORE_RHO
+    tr = BestTracker(lambda x: objective.merit(x, rho)[:2], warn=True)
+    bfgs_wolfe(tr, theta0, budget, PRESETS["bfgs-wp"])
+    return (theta0 if tr.best_x is None else tr.best_x), len(tr.history)
 
 
 def ipopt_constrained(objective, theta0: np.ndarray, max_iter: int, extra: dict | None = None,
                       callback: Callable | None = None) -> ConstrainedResult:
     """IPOPT on the constrained NLP from theta0 (module docstring); ``max_iter`` IPOPT
-    iterations; ``extra`` IPOPT/nlpsol options; ``callback(n_eval, J, best_J)`` per
-    iterate."""
+    iterations (and line searches of a restoration); ``extra`` IPOPT/nlpsol options;
+    ``callback(n_eval, J, best_J)`` per iterate."""
     n, m = objective.n_params, objective.n_constraint_rows
     ev = Evaluations(objective)
     best = FeasibleBest()
     J0, g0 = ev.values(theta0)
     best.record(theta0, J0, g0)
-    start, restored, n_restore = restore_feasibility(objective, theta0, float(np.min(g0)))
-    if restored:
-        best.record(start, *ev.values(start))
+    start, n_restore = penalty_start(objective, theta0, max_iter)
+    Js, gs = ev.values(start)
+    best.record(start, Js, gs)
+    restored = bool(np.min(gs) < 0)
 
-    def record(x, J, g):
+    def record(x, J, g) -> bool:
         best.record(x, J, g)
         if callback is not None:
             callback(len(best.history), J, best.J)
+        return best.stalled()
 
     nlp = _NLP(ev, n, m)
     it_cb = _Iterates(n, m, record)
@@ -247,13 +294,14 @@ def ipopt_constrained(objective, theta0: np.ndarray, max_iter: int, extra: dict 
     opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
             "ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-6,
             "ipopt.acceptable_tol": 1e-4, "ipopt.watchdog_shortened_iter_trigger": 0,
-            "ipopt.sb": "yes", "iteration_callback": it_cb, "show_eval_warnings": False}
+            "ipopt.sb": "yes", "ipopt.theta_max_fact": THETA_MAX_FACT,
+            "iteration_callback": it_cb}
     opts.update(extra or {})
     solver = ca.nlpsol("policy_ipopt_constrained", "ipopt", {"x": x, "f": f, "g": g}, opts)
-    sol = solver(x0=start, lbg=LBG, ubg=ca.inf)
+    sol = solver(x0=start, lbg=LBG, ubg=ca.inf, lbx=start - TRUST, ubx=start + TRUST)
     stats = solver.stats()
     xs = np.array(sol["x"]).ravel()
     best.record(xs, *ev.values(xs))  # the end point, as the iterates
     return ConstrainedResult(best, str(stats.get("return_status")), bool(stats.get("success")),
                              int(stats.get("iter_count", 0)), ev.n_value, ev.n_deriv,
-                             restored, n_restore)
+                             ev.n_failed, restored, n_restore, J0)

@@ -139,8 +139,8 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                              literal_sign=config.literal_sign, backend=config.backend,
                              policy=make_policy(p, config.policy, config.n_centres),
                              exploration=config.exploration, constraints=cons,
-                             risk=config.risk,
-                             penalty=0.0 if config.optimizer == "ipopt" else config.penalty_weight)
+                             risk=config.risk, constraint_form=config.constraint_form,
+                             penalty=config.penalty_weight)  # IPOPT: its restoration's
         theta0 = obj.initial_params() if theta is None else theta
         if config.alpha_auto:
             solved = sum(r.success for r in history if r.trial > 0)

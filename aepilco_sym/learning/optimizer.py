@@ -48,7 +48,7 @@ class OptimResult:
     J0: float = float("nan")
     n_failed: int = 0  # evaluations with a non-finite J or gradient (told to the solver as large)
     #: with constraints (None without): whether every scaled margin at theta is >= 0, the
-    #: smallest one, and whether IPOPT's start needed the feasibility restoration
+    #: smallest one, and whether IPOPT's start (the penalty search's point) was infeasible
     feasible: bool | None = None
     min_margin: float | None = None
     restored: bool | None = None
@@ -100,26 +100,26 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
     constrained = getattr(objective, "constraints", None) is not None
     if method == "ipopt" and constrained:
         r = ipopt_constrained(objective, theta0, int(max_iter), ipopt_options, callback)
-        b = r.best
-        return OptimResult(theta=b.x, J=b.J, history=b.history, status=r.status,
-                           success=r.success, n_iter=r.n_iter,
-                           n_eval=r.n_value + r.n_deriv + r.n_restore, J0=J0,
-                           n_failed=tr.n_failed, feasible=b.feasible, min_margin=b.g_min,
-                           restored=r.restored)
-    if method == "lbfgsb":
-        res = minimize(tr, theta0, jac=True, method="L-BFGS-B",
-                       options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
-        status, success, nit = str(res.message), bool(res.success), int(res.nit)
-    elif method in PRESETS:
-        rule = None if stall is None else Stall(*stall)
-        _, _, nit, status = bfgs_wolfe(tr, theta0, int(max_iter), PRESETS[method], stop=rule)
-        success = status in ("iteration limit", "stalled")
+        res = OptimResult(theta=r.best.x, J=r.best.J, history=r.best.history,
+                          status=r.status, success=r.success, n_iter=r.n_iter,
+                          n_eval=r.n_value + r.n_deriv + r.n_restore, J0=r.J0,
+                          n_failed=tr.n_failed + r.n_failed, restored=r.restored)
     else:
-        status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
-    res = OptimResult(theta=tr.best_x, J=tr.best_value, history=tr.history, status=status,
-                      success=success, n_iter=nit, n_eval=len(tr.history), J0=J0,
-                      n_failed=tr.n_failed)
-    if constrained:
+        if method == "lbfgsb":
+            out = minimize(tr, theta0, jac=True, method="L-BFGS-B",
+                           options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
+            status, success, nit = str(out.message), bool(out.success), int(out.nit)
+        elif method in PRESETS:
+            rule = None if stall is None else Stall(*stall)
+            _, _, nit, status = bfgs_wolfe(tr, theta0, int(max_iter), PRESETS[method],
+                                           stop=rule)
+            success = status in ("iteration limit", "stalled")
+        else:
+            status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
+        res = OptimResult(theta=tr.best_x, J=tr.best_value, history=tr.history,
+                          status=status, success=success, n_iter=nit,
+                          n_eval=len(tr.history), J0=J0, n_failed=tr.n_failed)
+    if constrained:  # every step's margin at the point returned
         res.min_margin = float(np.min(objective.constraint_values(res.theta)["g"]))
         res.feasible = res.min_margin >= 0
     return res

@@ -49,7 +49,7 @@ class TrialRecord:
     pred_con_std: np.ndarray | None = None  # (nc, H) its predicted std
     penalty: float | None = None  # P = sum max(0, -g)^2 at the policy kept (unweighted)
     opt_feasible: bool | None = None  # the search's point keeps every predicted bound
-    opt_restored: bool | None = None  # IPOPT: its start needed the feasibility restoration
+    opt_restored: bool | None = None  # IPOPT: its start (the penalty point) was infeasible
     real_violations: np.ndarray | None = None  # (nc,) steps t = 1..H of the trial's rollouts
     # with the true state outside the bounds (all rollouts of the trial summed)
     real_violation_max: np.ndarray | None = None  # (nc,) the largest distance outside, 0 if

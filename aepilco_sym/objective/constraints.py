@@ -17,12 +17,22 @@ are the margin
 
     m_jt = w_j - |mu_jt - c_j| - z sd_jt  >= 0,
 
-one row per constraint and step. |d| is smoothed as sqrt(d^2 + (SMOOTH w_j)^2), which is at
+one per constraint and step. |d| is smoothed as sqrt(d^2 + (SMOOTH w_j)^2), which is at
 least |d|, so the smoothed margin is at most SMOOTH w_j below the exact one (never above):
 a smoothed margin >= 0 implies both bounds. Searches see the scaled margin g_jt = m_jt / w_j
-(units of the half-width). The penalty of the BFGS searches (SafePILCO-style, soft) is
+(units of the half-width).
 
-    P = sum_jt max(0, shift - g_jt)^2        (shift = 0; the restoration start uses > 0).
+The rows IPOPT is given (``CONSTRAINT_FORMS``):
+
+* ``step``: every g_jt >= 0, nc H rows; their Jacobian costs about H/3 gradients of J;
+* ``smooth``: one row per constraint, the soft minimum over the horizon
+  s_j = -TAU ln sum_t exp(-g_jt / TAU) <= min_t g_jt, so s_j >= 0 still implies every step's
+  bounds (conservative by at most TAU ln H half-widths, by about TAU ln k where k steps are
+  near their bound); its Jacobian costs about one gradient.
+
+The penalty of the BFGS searches (SafePILCO-style, soft) is always over every step:
+
+    P_shift = sum_jt max(0, shift - g_jt)^2    (P = P_0; the restoration start uses shift > 0).
 """
 
 from __future__ import annotations
@@ -36,8 +46,12 @@ from ..blocks.trig import trig_moments
 
 #: relative smoothing of |mu - c| in the margin (module docstring)
 SMOOTH = 0.01
-#: floor added to sd^2 so sqrt stays differentiable at a zero-variance state
+#: floor added to sd^2 so sqrt stays differentiable at a zero-variance state (1e-6 in sd)
 VAR_FLOOR = 1e-12
+#: temperature of the soft minimum of the 'smooth' form, in half-widths
+TAU = 0.02
+#: the rows IPOPT may be given (module docstring)
+CONSTRAINT_FORMS = ("step", "smooth")
 #: names of the constraint data, the inputs after graph.INPUT_NAMES
 CON_INPUT_NAMES = ("con_A", "con_lo", "con_hi", "con_z")
 
@@ -65,7 +79,7 @@ def margin_function(problem, nc: int) -> ca.Function:
     my = ca.vertcat(m, Mt)
     Sy = ca.vertcat(ca.horzcat(S, q), ca.horzcat(q.T, St))
     mu = A @ my
-    sd = ca.sqrt(ca.sum2((A @ Sy) * A) + VAR_FLOOR)
+    sd = ca.sqrt(ca.fmax(ca.sum2((A @ Sy) * A), 0) + VAR_FLOOR)  # round-off: >= 0
     c, w = (lo + hi) / 2, (hi - lo) / 2
     margin = w - ca.sqrt((mu - c) ** 2 + (SMOOTH * w) ** 2) - z * sd
     return ca.Function("constraint_margins", [m, S, A, lo, hi, z], [mu, sd, margin, margin / w],
@@ -73,15 +87,16 @@ def margin_function(problem, nc: int) -> ca.Function:
 
 
 def horizon_margins(problem, Ms, Ss, con):
-    """Over the horizon: mu, sd, margin (nc, H) and the scaled margins g (nc*H,), row j*H + t-1
-    = g_jt, from the predicted means Ms and covariances Ss (lists of H MX) and the constraint
-    symbols con = [A, lo, hi, z]."""
+    """Over the horizon: mu, sd, margin (nc, H), the scaled margins g (nc*H,), row j*H + t-1
+    = g_jt, and their soft minima s (nc,) ('smooth' form), from the predicted means Ms and
+    covariances Ss (lists of H MX) and the constraint symbols con = [A, lo, hi, z]."""
     A, lo, hi, z = con
     nc = A.shape[0]
     fn = margin_function(problem, nc)
     cols = [fn(m, S, A, lo, hi, z) for m, S in zip(Ms, Ss, strict=True)]
-    mu, sd, margin, g = (ca.horzcat(*[c[i] for c in cols]) for i in range(4))
-    return mu, sd, margin, ca.vec(g.T)
+    mu, sd, margin, G = (ca.horzcat(*[c[i] for c in cols]) for i in range(4))
+    soft = ca.vertcat(*[-TAU * ca.logsumexp(-G[j, :].T / TAU) for j in range(nc)])
+    return mu, sd, margin, ca.vec(G.T), soft
 
 
 def penalty(g, shift):
@@ -95,10 +110,12 @@ class ConstraintGraph:
 
     All take the objective's inputs (graph.INPUT_NAMES) then CON_INPUT_NAMES:
 
-    * ``values``: -> J, g (nc*H,), margin, mu, sd (nc, H), P (shift 0); one forward pass;
-    * ``derivs``: -> J, dJ/dtheta (n_params,), g, dg/dtheta (nc*H, n_params): IPOPT's first
-      derivatives, one forward and one (multi-direction) reverse pass;
-    * ``penalised``: with rho, cost_weight, shift -> F = cost_weight J + rho P, dF/dtheta.
+    * ``values``: -> J, g (nc*H,), margin, mu, sd (nc, H), P (shift 0), s (nc,); one forward
+      pass;
+    * ``derivs(form)``: -> J, dJ/dtheta (n_params,), r, dr/dtheta (rows, n_params) for the
+      rows r of ``form`` (g, or s for 'smooth'): IPOPT's first derivatives, one forward and
+      one (multi-direction) reverse pass;
+    * ``penalised``: with rho, shift -> F = J + rho P_shift, dF/dtheta, P_shift.
     """
 
     def __init__(self, ins, names, theta, J, Ms, Ss, problem, nc: int):
@@ -108,8 +125,8 @@ class ConstraintGraph:
         self._theta, self._J = theta, J
         self._ins = [*ins, A, lo, hi, z]
         self._names = [*names, *CON_INPUT_NAMES]
-        self._mu, self._sd, self._margin, self._g = horizon_margins(problem, Ms, Ss,
-                                                                    [A, lo, hi, z])
+        self._mu, self._sd, self._margin, self._g, self._soft = horizon_margins(
+            problem, Ms, Ss, [A, lo, hi, z])
         self._cache: dict = {}
 
     def _get(self, name: str, build):
@@ -121,25 +138,27 @@ class ConstraintGraph:
     def values(self) -> ca.Function:
         return self._get("values", lambda: ca.Function(
             "constraint_values", self._ins,
-            [self._J, self._g, self._margin, self._mu, self._sd, penalty(self._g, 0.0)],
-            self._names, ["J", "g", "margin", "mu", "sd", "P"]))
+            [self._J, self._g, self._margin, self._mu, self._sd, penalty(self._g, 0.0),
+             self._soft],
+            self._names, ["J", "g", "margin", "mu", "sd", "P", "s"]))
 
-    @property
-    def derivs(self) -> ca.Function:
-        return self._get("derivs", lambda: ca.Function(
-            "constraint_derivs", self._ins,
-            [self._J, ca.gradient(self._J, self._theta), self._g,
-             ca.jacobian(self._g, self._theta)],
-            self._names, ["J", "dJ_dtheta", "g", "dg_dtheta"]))
+    def derivs(self, form: str = "step") -> ca.Function:
+        if form not in CONSTRAINT_FORMS:
+            raise ValueError(f"constraint form must be one of {CONSTRAINT_FORMS}, got {form!r}")
+        rows = self._g if form == "step" else self._soft
+        return self._get(f"derivs_{form}", lambda: ca.Function(
+            f"constraint_derivs_{form}", self._ins,
+            [self._J, ca.gradient(self._J, self._theta), rows,
+             ca.jacobian(rows, self._theta)],
+            self._names, ["J", "dJ_dtheta", "rows", "drows_dtheta"]))
 
     @property
     def penalised(self) -> ca.Function:
         def build():
-            rho, cw, shift = ca.MX.sym("rho"), ca.MX.sym("cost_weight"), ca.MX.sym("shift")
-            F = cw * self._J + rho * penalty(self._g, shift)
-            return ca.Function("penalised_value_grad", [*self._ins, rho, cw, shift],
-                               [F, ca.gradient(F, self._theta)],
-                               [*self._names, "rho", "cost_weight", "shift"],
-                               ["F", "dF_dtheta"])
+            rho, shift = ca.MX.sym("rho"), ca.MX.sym("shift")
+            P = penalty(self._g, shift)
+            F = self._J + rho * P
+            return ca.Function("penalised_value_grad", [*self._ins, rho, shift],
+                               [F, ca.gradient(F, self._theta), P],
+                               [*self._names, "rho", "shift"], ["F", "dF_dtheta", "P"])
         return self._get("penalised", build)
-

@@ -19,7 +19,7 @@ from ..policy.rbf import RBFPolicy
 from ..problems.base import Problem
 from ..problems.constraints import ConstraintSet
 from ..util.validate import as_array, finite_scalar, integer
-from .constraints import risk_z
+from .constraints import CONSTRAINT_FORMS, risk_z
 from .graph import ObjectiveFunctions, build_objective
 from .terms import EXPLORATION_MODES
 
@@ -63,6 +63,8 @@ class Objective:
     constraints: ConstraintSet | None = None
     risk: float = 0.05
     penalty: float = 0.0
+    #: the rows IPOPT sees (objective/constraints.py: 'step' or 'smooth')
+    constraint_form: str = "step"
     _data: list = field(default_factory=list, repr=False)
     _con: list = field(default_factory=list, repr=False)
 
@@ -94,7 +96,7 @@ class Objective:
         """J (float) and dJ/dtheta (n_params,) at theta (n_params,); with constraints and a
         penalty weight rho > 0, J + rho P and its gradient (the BFGS searches' objective)."""
         if self.penalised:
-            return self._penalised(theta, self.penalty, 1.0, 0.0)
+            return self.merit(theta, self.penalty)[:2]
         J, g = self.functions.value_grad(self._theta(theta), *self._data)
         return float(J) - self.J_offset, np.array(g).ravel()
 
@@ -111,8 +113,10 @@ class Objective:
 
     @property
     def n_constraint_rows(self) -> int:
-        """nc * H, the rows of g (0 without constraints)."""
-        return 0 if self.constraints is None else self.constraints.n * self.H
+        """The rows IPOPT sees: nc * H ('step'), nc ('smooth'); 0 without constraints."""
+        if self.constraints is None:
+            return 0
+        return self.constraints.n * (self.H if self.constraint_form == "step" else 1)
 
     def _cons(self):
         if self.constraints is None:
@@ -120,32 +124,32 @@ class Objective:
                              "constraints=...))")
         return self.functions.constraints
 
-    def _penalised(self, theta, rho: float, cost_weight: float, shift: float):
-        F, dF = self._cons().penalised(self._theta(theta), *self._data, *self._con, rho,
-                                       cost_weight, shift)
-        return float(F) - cost_weight * self.J_offset, np.array(dF).ravel()
+    def merit(self, theta, rho: float, shift: float = 0.0) -> tuple[float, np.ndarray, float]:
+        """F = J + rho P_shift, dF/dtheta (n_params,) and P_shift = sum max(0, shift - g)^2
+        at theta: the BFGS searches' objective (shift 0) and the restoration start's (IPOPT)."""
+        F, dF, P = self._cons().penalised(self._theta(theta), *self._data, *self._con, rho,
+                                          shift)
+        return float(F) - self.J_offset, np.array(dF).ravel(), float(P)
 
     def constraint_values(self, theta) -> dict:
         """One forward pass: J (without penalty), the scaled margins g (nc*H,) (row j*H + t-1:
-        constraint j at step t, in units of its half-width), and margin, mu, sd (nc, H) in the
-        constrained quantity's units, P = sum max(0, -g)^2."""
-        J, g, margin, mu, sd, P = self._cons().values(self._theta(theta), *self._data,
-                                                      *self._con)
-        return {"J": float(J) - self.J_offset, "g": np.array(g).ravel(),
-                "margin": np.array(margin), "mu": np.array(mu), "sd": np.array(sd),
-                "P": float(P)}
+        constraint j at step t, in units of its half-width), margin, mu, sd (nc, H) in the
+        constrained quantity's units, P = sum max(0, -g)^2, and ``rows``, what IPOPT sees
+        (g, or for 'smooth' the soft minima (nc,))."""
+        J, g, margin, mu, sd, P, soft = self._cons().values(self._theta(theta), *self._data,
+                                                            *self._con)
+        g = np.array(g).ravel()
+        return {"J": float(J) - self.J_offset, "g": g, "margin": np.array(margin),
+                "mu": np.array(mu), "sd": np.array(sd), "P": float(P),
+                "rows": g if self.constraint_form == "step" else np.array(soft).ravel()}
 
     def constraint_derivs(self, theta):
-        """J, dJ/dtheta (n_params,), g (nc*H,), dg/dtheta (nc*H, n_params): IPOPT's first
-        derivatives from one evaluation of the graph."""
-        J, dJ, g, jac = self._cons().derivs(self._theta(theta), *self._data, *self._con)
-        return (float(J) - self.J_offset, np.array(dJ).ravel(), np.array(g).ravel(),
+        """J, dJ/dtheta (n_params,), the rows r IPOPT sees and dr/dtheta (rows, n_params):
+        IPOPT's first derivatives from one evaluation of the graph."""
+        J, dJ, r, jac = self._cons().derivs(self.constraint_form)(self._theta(theta),
+                                                                 *self._data, *self._con)
+        return (float(J) - self.J_offset, np.array(dJ).ravel(), np.array(r).ravel(),
                 np.array(jac))
-
-    def violation_value_and_grad(self, theta, shift: float = 0.0):
-        """P_shift = sum max(0, shift - g)^2 and its gradient: what the feasibility-restoring
-        start minimises (0 once every scaled margin is >= shift)."""
-        return self._penalised(theta, 1.0, 0.0, shift)
 
     def with_penalty(self, rho: float) -> Objective:
         """The same objective with penalty weight ``rho`` >= 0 in value_and_grad."""
@@ -206,7 +210,8 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
                    literal_sign: bool = False, backend: str = "auto",
                    horizon_mode: str = "inline", gp: GaussianProcess | None = None,
                    policy=None, exploration: str = "paper", constraints=None,
-                   risk: float = 0.05, penalty: float = 0.0) -> Objective:
+                   risk: float = 0.05, penalty: float = 0.0,
+                   constraint_form: str = "step") -> Objective:
     """The objective of ``problem`` on dynamics data X (n, D), Y (n, E).
 
     X rows are GP inputs in the problem's layout (cart pole: [x, xd, thd, sin th, cos th, u]),
@@ -219,7 +224,8 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     ``constraints``: chance constraints on the predicted states, a problems.ConstraintSet or
     declarations (state, lo, hi) (problems/constraints.py), each kept with probability
     >= 1 - ``risk`` per step (objective/constraints.py); ``penalty`` rho > 0 adds rho P to
-    value_and_grad (the BFGS searches), 0 leaves J alone (IPOPT takes them as constraints).
+    value_and_grad (the BFGS searches), 0 leaves J alone (IPOPT takes them as constraints);
+    ``constraint_form`` chooses IPOPT's rows ('step' or 'smooth', objective/constraints.py).
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem (e.g. aepilco_sym.problems.CARTPOLE), "
@@ -250,6 +256,9 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     if constraints is not None and constraints.n == 0:
         constraints = None
     risk_z(risk)
+    if constraint_form not in CONSTRAINT_FORMS:
+        raise ValueError(f"constraint_form must be one of {CONSTRAINT_FORMS}, got "
+                         f"{constraint_form!r}")
     penalty = finite_scalar(penalty, "penalty weight")
     if penalty < 0:
         raise ValueError(f"penalty weight must be >= 0, got {penalty}")
@@ -259,4 +268,5 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
                           n_constraints=0 if constraints is None else constraints.n)
     theta0 = policy.initial_params(prob, np.random.default_rng(seed))
     return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign),
-                     exploration, constraints=constraints, risk=float(risk), penalty=penalty)
+                     exploration, constraints=constraints, risk=float(risk), penalty=penalty,
+                     constraint_form=constraint_form)

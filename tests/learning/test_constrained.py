@@ -1,6 +1,7 @@
-"""The constrained policy search (learning/constrained.py): IPOPT keeps every predicted bound
-where the unconstrained optimum breaks them, each IPOPT request runs the graph once, the
-returned point is the best feasible iterate, and the penalty search sits beside it."""
+"""The constrained policy search (learning/constrained.py): IPOPT (from the penalty search's
+point) keeps every predicted bound where the unconstrained optimum breaks them, each IPOPT
+request runs the graph once, the returned point is the best feasible iterate, and the
+penalty search alone sits beside it."""
 
 from __future__ import annotations
 
@@ -43,12 +44,14 @@ def test_ipopt_keeps_the_bounds_the_unconstrained_optimum_breaks(instance):
     base, cons, free = instance
     assert _band(base, free.theta) > LIMIT + 0.1  # the swing-up uses more track
     res = optimize_policy(cons, free.theta, method="ipopt", max_iter=40)
-    assert res.restored  # its start was infeasible, so restoration ran first
+    assert isinstance(res.restored, bool)  # whether the penalty search's point was outside
     assert res.feasible and res.min_margin >= 0
     assert _band(base, res.theta) <= LIMIT  # every step, from M and Sigma directly
     # still a swing-up attempt: lower J than doing nothing (J = H where the cost saturates)
     assert res.J == pytest.approx(cons.breakdown(res.theta)["J"], rel=1e-12)
-    assert free.J < res.J < H - 1.0
+    assert res.J < H - 1.0
+    again = optimize_policy(cons, res.theta, method="ipopt", max_iter=5)  # a feasible start
+    assert again.feasible and again.J <= res.J  # is never lost
 
 
 def test_the_penalty_search_beside_it_lowers_the_violation(instance):
@@ -68,6 +71,7 @@ class _Counting:
     def __init__(self, obj):
         self.obj, self.log = obj, []
         self.n_params, self.n_constraint_rows = obj.n_params, obj.n_constraint_rows
+        self.penalty = obj.penalty
 
     def constraint_values(self, x):
         self.log.append(("value", np.asarray(x).tobytes()))
@@ -77,8 +81,8 @@ class _Counting:
         self.log.append(("deriv", np.asarray(x).tobytes()))
         return self.obj.constraint_derivs(x)
 
-    def violation_value_and_grad(self, x, shift):
-        return self.obj.violation_value_and_grad(x, shift)
+    def merit(self, x, rho, shift=0.0):
+        return self.obj.merit(x, rho, shift)
 
 
 def test_each_ipopt_request_evaluates_the_graph_once(instance):
@@ -99,7 +103,7 @@ def test_evaluations_answer_values_from_a_derivative_pass():
     class Obj:
         def constraint_values(self, x):
             calls.append("v")
-            return {"J": 1.0, "g": np.ones(2)}
+            return {"J": 1.0, "rows": np.ones(2)}
 
         def constraint_derivs(self, x):
             calls.append("d")
@@ -123,3 +127,15 @@ def test_the_best_point_is_the_lowest_feasible_one_else_the_least_violating():
     b.record(np.array([5.0]), np.nan, np.array([0.5]))
     assert b.x[0] == 4.0 and b.J == 8.0 and b.feasible
     assert b.history == [5.0, 3.0, 9.0, 1.0, 8.0, np.inf]
+
+
+def test_ipopt_stops_once_the_best_feasible_j_stalls():
+    b = FeasibleBest()
+    for k in range(12):
+        b.record(np.array([k]), 10.0 - 1e-6 * k, np.array([1.0]))
+    assert b.stalled(window=10, tol=1e-4)
+    assert not b.stalled(window=10, tol=1e-8)
+    c = FeasibleBest()
+    for k in range(12):  # never feasible: never stalled, IPOPT goes on
+        c.record(np.array([k]), 10.0, np.array([-1.0]))
+    assert not c.stalled(window=10, tol=1e-4)

@@ -4,6 +4,7 @@ penalty's gradient against finite differences."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 from scipy.stats import norm
 
 import aepilco_sym as ae
-from aepilco_sym.objective.constraints import SMOOTH, risk_z
+from aepilco_sym.objective.constraints import SMOOTH, TAU, risk_z
 from aepilco_sym.problems import CARTPOLE
 from aepilco_sym.problems.constraints import resolve_constraints
 
@@ -122,10 +123,10 @@ def test_the_constraint_jacobian_and_the_penalty_gradient_match_finite_differenc
     F, dF = pen.value_and_grad(th)
     assert F == pytest.approx(J + 30.0 * np.sum(np.minimum(g, 0) ** 2), rel=1e-12)
     assert rel_err(dF, central_fd(lambda t: pen.value_and_grad(t)[0], th)) < 1e-6
-    P, dP = obj.violation_value_and_grad(th, 0.05)
+    F, dF, P = obj.merit(th, 7.0, 0.05)  # the restoration start's merit J + rho P_shift
     assert P == pytest.approx(np.sum(np.maximum(0.05 - g, 0) ** 2), rel=1e-12)
-    assert rel_err(dP, central_fd(lambda t: obj.violation_value_and_grad(t, 0.05)[0], th)) \
-        < 1e-6
+    assert F == pytest.approx(J + 7.0 * P, rel=1e-12)
+    assert rel_err(dF, central_fd(lambda t: obj.merit(t, 7.0, 0.05)[0], th)) < 1e-6
 
 
 def test_the_penalty_weight_leaves_j_alone_unless_asked(shared):
@@ -145,3 +146,22 @@ def test_an_unconstrained_objective_has_no_constraint_functions():
         obj.initial_params())
     with pytest.raises(ValueError, match="this objective has no constraints"):
         obj.constraint_values(obj.initial_params())
+
+
+def test_the_smooth_form_is_a_conservative_soft_minimum_with_its_jacobian(synthetic):
+    """'smooth': one row per constraint, s_j = -TAU ln sum_t exp(-g_jt / TAU), between
+    min_t g_jt - TAU ln H and min_t g_jt; its Jacobian against central differences."""
+    obj = dataclasses.replace(synthetic, constraint_form="smooth")
+    assert obj.n_constraint_rows == 2
+    th = obj.initial_params()
+    cv = obj.constraint_values(th)
+    G = cv["g"].reshape(2, obj.H)
+    np.testing.assert_allclose(cv["rows"], -TAU * np.log(np.exp(-G / TAU).sum(axis=1)),
+                               rtol=1e-12)
+    assert np.all(cv["rows"] <= G.min(axis=1))
+    assert np.all(cv["rows"] >= G.min(axis=1) - TAU * np.log(obj.H))
+    J, dJ, r, jac = obj.constraint_derivs(th)
+    np.testing.assert_array_equal(r, cv["rows"])
+    fd = np.array([central_fd(lambda t, i=i: obj.constraint_values(t)["rows"][i], th)
+                   for i in range(2)])
+    assert rel_err(jac, fd) < 1e-6
