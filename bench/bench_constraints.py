@@ -1,0 +1,160 @@
+"""Safe policy search on the cart pole: IPOPT on the chance-constrained NLP against the BFGS
+search with the same constraints as a penalty (learning/constrained.py, objective/constraints.py).
+
+Usage:
+    python bench/bench_constraints.py run [--limit 0.3] [--risk 0.05] [--seeds 0 1 ...]
+        [--methods ipopt bfgs-wp] [--trials 10] [--stop-after-success 2] [--minutes 60]
+        [--out bench/results/constraints] [--no-commit]
+    python bench/bench_constraints.py report [--out bench/results/constraints] [--markdown]
+
+``run``: for each seed in turn, each method in turn (one learning run at a time, one BLAS
+thread and one GP-block thread, so seeds stay paired if the budget ends the grid):
+``aepilco run cartpole --constraint x:-L:L --risk EPS --optimizer METHOD --seed S`` into
+OUT/METHOD-seedS, then git-commits that run's config.json and trials.jsonl (the .npz files stay
+on the machine, .gitignore). A finished run is skipped, an unfinished one resumes. No new run
+starts once ``--minutes`` of wall time have passed.
+
+``report``: per run and per method, from trials.jsonl alone: trials to success, whether every
+policy search ended at a point keeping every predicted bound, the real steps outside the
+track in controlled trials (and in how many trials), the largest excursion, and the mean
+seconds per policy search (graph building included, as in the records' t_opt).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
+os.environ.setdefault("AEPILCO_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+from aepilco_sym.learning import LearnerConfig, trials_to_success  # noqa: E402
+from aepilco_sym.problems import CARTPOLE  # noqa: E402
+from aepilco_sym.runs import folder, runner  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+KEPT = ("config.json", "trials.jsonl")
+
+
+def config(method: str, seed: int, a) -> LearnerConfig:
+    return LearnerConfig(seed=seed, optimizer=method, trials=a.trials,
+                         stop_after_success=a.stop_after_success,
+                         constraints=(("x", -a.limit, a.limit),), risk=a.risk,
+                         penalty_weight=a.penalty_weight)
+
+
+def commit(out: Path) -> None:
+    """git-commit the run's KEPT files only (other work in the tree is left alone)."""
+    files = [str(out / f) for f in KEPT if (out / f).exists()]
+    rel = out.resolve().relative_to(ROOT)
+    for cmd in (["git", "add", "-f", "--", *files],
+                ["git", "commit", "-q", "-m", f"Constraint benchmark run {rel}", "--", *files]):
+        proc = subprocess.run(cmd, cwd=ROOT, text=True, capture_output=True)
+        if proc.returncode != 0 and "nothing to commit" not in proc.stdout + proc.stderr:
+            print(f"{out}: git failed: {proc.stderr.strip() or proc.stdout.strip()}")
+            return
+
+
+def cmd_run(a) -> None:
+    threadpool_limits(1)
+    t0 = time.perf_counter()
+    for seed in a.seeds:
+        for method in a.methods:
+            if time.perf_counter() - t0 > 60 * a.minutes:
+                print(f"{a.minutes} minutes used; stopping before {method} seed {seed}")
+                return
+            out = a.out / f"{method}-seed{seed}"
+            cfg = config(method, seed, a)
+            done = folder.load_trials(out, arrays=False) if (out / folder.TRIALS).exists() \
+                else []
+            if done and cfg.finished(done):
+                print(f"{out}: finished, skipped")
+                continue
+            t = time.perf_counter()
+            recs = runner.run_to_folder(CARTPOLE, cfg, out, plots=False)
+            print(f"{out}: {len(recs) - 1} trials in {time.perf_counter() - t:.0f} s; "
+                  + row(recs)[1], flush=True)
+            if a.commit:
+                commit(out)
+
+
+def row(recs) -> tuple[str, str]:
+    """(method-independent cells, a one-line summary) of one run's records."""
+    ctrl = [r for r in recs if r.trial > 0]
+    first, stayed = trials_to_success(recs)
+    feas = [r.opt_feasible for r in ctrl]
+    n_out = [int(np.sum(r.real_violations)) for r in ctrl]
+    worst = max(float(np.max(r.real_violation_max)) for r in ctrl) if ctrl else 0.0
+    t_opt = float(np.mean([r.t_opt for r in ctrl])) if ctrl else float("nan")
+    cells = (f"| {'not in ' + str(ctrl[-1].trial) if first is None else first} "
+             f"| {sum(bool(f) for f in feas)}/{len(feas)} "
+             f"| {sum(n_out)} in {sum(n > 0 for n in n_out)} of {len(ctrl)} "
+             f"| {worst:.3f} | {t_opt:.0f} |")
+    line = (f"trials to success {first}{' (stayed)' if stayed else ''}; predicted bounds "
+            f"kept {sum(bool(f) for f in feas)}/{len(feas)}; real steps outside {sum(n_out)} "
+            f"in {sum(n > 0 for n in n_out)} trials (worst {worst:.3f} m); "
+            f"{t_opt:.1f} s per search")
+    return cells, line
+
+
+def cmd_report(a) -> None:
+    runs = sorted(p for p in a.out.glob("*-seed*") if (p / folder.TRIALS).exists())
+    if not runs:
+        print(f"no runs in {a.out}")
+        return
+    print("| run | trials to success | searches keeping every predicted bound | real steps "
+          "outside (controlled trials) | largest excursion (m) | s per search |")
+    print("|---|---|---|---|---|---|")
+    by_method: dict[str, list] = {}
+    for out in runs:
+        recs = folder.load_trials(out, arrays=False)
+        cfg = folder.read_run(out).config
+        print(f"| {out.name} " + row(recs)[0])
+        by_method.setdefault(cfg.optimizer, []).append(recs)
+    print()
+    for method, runs_m in by_method.items():
+        firsts = [trials_to_success(r)[0] for r in runs_m]
+        clean = sum(all(int(np.sum(x.real_violations)) == 0 for x in r if x.trial > 0)
+                    for r in runs_m)
+        clean_after = sum(all(int(np.sum(x.real_violations)) == 0 for x in r
+                              if f is not None and x.trial >= f)
+                          for r, f in zip(runs_m, firsts, strict=True) if f is not None)
+        kept = sum(all(x.opt_feasible for x in r if x.trial > 0) for r in runs_m)
+        solved = [f for f in firsts if f is not None]
+        t = np.mean([x.t_opt for r in runs_m for x in r if x.trial > 0])
+        print(f"{method}: {len(runs_m)} seeds; solved {len(solved)}"
+              + (f" (median trials to success {np.median(solved):g})" if solved else "")
+              + f"; every search feasible in {kept}; no real violation in any controlled "
+              f"trial: {clean} seeds; none from the first success on: {clean_after} of "
+              f"{len(solved)} solved; {t:.1f} s per policy search")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    run = sub.add_parser("run")
+    run.add_argument("--limit", type=float, default=0.3, help="track limit |x| <= L (m)")
+    run.add_argument("--risk", type=float, default=0.05)
+    run.add_argument("--penalty-weight", type=float, default=100.0)
+    run.add_argument("--seeds", type=int, nargs="+", default=list(range(10)))
+    run.add_argument("--methods", nargs="+", default=["ipopt", "bfgs-wp"])
+    run.add_argument("--trials", type=int, default=10)
+    run.add_argument("--stop-after-success", type=int, default=2)
+    run.add_argument("--minutes", type=float, default=60.0)
+    run.add_argument("--no-commit", dest="commit", action="store_false")
+    for p in (run, sub.add_parser("report")):
+        p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "constraints")
+    a = ap.parse_args()
+    {"run": cmd_run, "report": cmd_report}[a.cmd](a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
