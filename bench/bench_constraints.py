@@ -5,7 +5,7 @@ Usage:
     python bench/bench_constraints.py run [--limit 0.3] [--risk 0.05] [--seeds 0 1 ...]
         [--methods ipopt bfgs-wp] [--trials 10] [--stop-after-success 2] [--minutes 60]
         [--out bench/results/constraints] [--no-commit]
-    python bench/bench_constraints.py report [--out bench/results/constraints] [--markdown]
+    python bench/bench_constraints.py report [--out bench/results/constraints]
 
 ``run``: for each seed in turn, each method in turn (one learning run at a time, one BLAS
 thread and one GP-block thread, so seeds stay paired if the budget ends the grid):
