@@ -4,7 +4,8 @@ Trial k planned on the rollouts of trials 0..k-1 with the GP hyperparameters (an
 inducing inputs) saved in trial k's record, starting from trial k-1's policy. So the GP is
 rebuilt without training, and optimising from ``start`` repeats trial k's policy search
 exactly (same numbers, same evaluations), which is how a line-search failure or a
-non-finite probe in a long run can be examined afterwards.
+non-finite probe in a long run can be examined afterwards. A constrained run's trial comes
+back with its constraints, risk and penalty weight.
 """
 
 from __future__ import annotations
@@ -65,7 +66,9 @@ def replay_trial(out: Path, trial: int, problem: Problem | None = None) -> Trial
     obj = make_objective(p, None, None, gp=gp, alpha=rec.alpha, seed=cfg.seed,
                          literal_sign=cfg.literal_sign, backend=cfg.backend,
                          policy=make_policy(p, cfg.policy, cfg.n_centres),
-                         exploration=cfg.exploration)
+                         exploration=cfg.exploration, constraints=cfg.constraint_set(p),
+                         risk=cfg.risk, constraint_form=cfg.constraint_form,
+                         penalty=cfg.penalty_weight)
     prev = recs[trial - 1].theta
     start = obj.initial_params() if prev is None else np.asarray(prev, float)
     return TrialReplay(cfg, rec, obj.with_reference(start), start)

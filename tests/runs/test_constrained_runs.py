@@ -14,6 +14,7 @@ from aepilco_sym.learning import LearnerConfig, learn
 from aepilco_sym.learning.records import rollout_violations
 from aepilco_sym.problems import CARTPOLE
 from aepilco_sym.runs import folder, runner
+from aepilco_sym.runs.replay import replay_trial
 
 FAST = {"max_iter": 3, "n_centres": 5}
 TRACK = (("x", -0.2, 0.2),)
@@ -99,6 +100,10 @@ def test_a_short_constrained_run_records_margins_and_violations(tmp_path, optimi
             for name in folder.CONSTRAINT_SCALARS:
                 assert getattr(a, name) == getattr(b, name), name
     assert folder.read_run(out).config == cfg
+    rp = replay_trial(out, 2)  # the trial's constrained search, rebuilt from the folder
+    assert rp.objective.constraints == cs and rp.objective.penalty == cfg.penalty_weight
+    np.testing.assert_allclose(rp.objective.breakdown(recs[2].theta)["margin"],
+                               recs[2].pred_margin, rtol=1e-9, atol=1e-12)
 
 
 def test_a_folder_without_constraints_reads_as_before(tmp_path):
