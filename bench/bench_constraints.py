@@ -6,6 +6,7 @@ Usage:
         [--methods ipopt bfgs-wp] [--trials 10] [--stop-after-success 2] [--minutes 60]
         [--out bench/results/constraints] [--no-commit]
     python bench/bench_constraints.py report [--out bench/results/constraints]
+    python bench/bench_constraints.py timing [--sizes 80 160]
 
 ``run``: for each seed in turn, each method in turn (one learning run at a time, one BLAS
 thread and one GP-block thread, so seeds stay paired if the budget ends the grid):
@@ -18,6 +19,12 @@ starts once ``--minutes`` of wall time have passed.
 policy search ended at a point keeping every predicted bound, the real steps outside the
 track in controlled trials (and in how many trials), the largest excursion, and the mean
 seconds per policy search (graph building included, as in the records' t_opt).
+
+``timing``: seconds per evaluation of each Function a constrained search calls (cart pole,
+synthetic GP data of N points at fixed hyperparameters, H = 40, 100 centres, |x| <= 0.3):
+J + dJ, the constraint values (one forward pass), IPOPT's derivatives for the 'step' (40
+rows) and 'smooth' (1 row) forms, and the penalised J + rho P with its gradient; the first
+call (which builds the Function) and the best of 3 after it.
 """
 
 from __future__ import annotations
@@ -137,6 +144,37 @@ def cmd_report(a) -> None:
               f"{len(solved)} solved; {t:.1f} s per policy search")
 
 
+def cmd_timing(a) -> None:
+    sys.path.insert(0, str(ROOT / "tests"))  # tests/reference
+    import aepilco_sym as ae
+
+    from reference.synthetic import cartpole_gp_data
+
+    threadpool_limits(1)
+    print("threads 1; cart pole, H = 40, 100 centres, one constraint |x| <= 0.3")
+    print(f"{'N':>5} {'Function':>22} {'first (s)':>10} {'best (s)':>9}")
+    for N in a.sizes:
+        X, Y, hyp = cartpole_gp_data(np.random.default_rng(0), N, angle_range=4.0)
+        kw = {"log_hyp": hyp, "n_centres": 100, "constraints": (("x", -0.3, 0.3),)}
+        step = ae.make_objective(CARTPOLE, X, Y, **kw)
+        smooth = ae.make_objective(CARTPOLE, X, Y, **kw, constraint_form="smooth")
+        th = step.initial_params()
+        for name, obj, call in (("J + dJ", step, "value_and_grad"),
+                                ("constraint values", step, "constraint_values"),
+                                ("derivs, step", step, "constraint_derivs"),
+                                ("derivs, smooth", smooth, "constraint_derivs"),
+                                ("J + rho P, gradient", step, "merit")):
+            args = (th, 100.0) if call == "merit" else (th,)
+            times = [_timed(getattr(obj, call), args) for _ in range(4)]
+            print(f"{N:5d} {name:>22} {times[0]:10.3f} {min(times[1:]):9.3f}", flush=True)
+
+
+def _timed(f, args) -> float:
+    t = time.perf_counter()
+    f(*args)
+    return time.perf_counter() - t
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -152,8 +190,10 @@ def main():
     run.add_argument("--no-commit", dest="commit", action="store_false")
     for p in (run, sub.add_parser("report")):
         p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "constraints")
+    timing = sub.add_parser("timing")
+    timing.add_argument("--sizes", type=int, nargs="+", default=[80, 160])
     a = ap.parse_args()
-    {"run": cmd_run, "report": cmd_report}[a.cmd](a)
+    {"run": cmd_run, "report": cmd_report, "timing": cmd_timing}[a.cmd](a)
 
 
 if __name__ == "__main__":
