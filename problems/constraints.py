@@ -29,29 +29,29 @@ import numpy as np
 
 @dataclass(frozen=True)
 class ConstraintSet:
-    """nc resolved constraints lo_j <= a_j^T y_t <= hi_j (tuples, so the set is hashable)."""
+    """ncon resolved constraints lo_j <= a_j^T y_t <= hi_j (tuples, so the set is hashable)."""
 
-    weights: tuple[tuple[float, ...], ...]  # (nc, D1): row j is a_j
-    lo: tuple[float, ...]  # (nc,)
-    hi: tuple[float, ...]  # (nc,)
-    labels: tuple[str, ...]  # (nc,) names for records and figures
+    weights: tuple[tuple[float, ...], ...]  # (ncon, D1): row j is a_j
+    lo: tuple[float, ...]  # (ncon,)
+    hi: tuple[float, ...]  # (ncon,)
+    labels: tuple[str, ...]  # (ncon,) names for records and figures
 
     @property
     def n(self) -> int:
-        """nc, the number of constraints."""
+        """ncon, the number of constraints."""
         return len(self.lo)
 
     @property
     def A(self) -> np.ndarray:
-        """(nc, D1) weights."""
+        """(ncon, D1) weights."""
         return np.array(self.weights, float)
 
     def values(self, y: np.ndarray) -> np.ndarray:
-        """s = A y for augmented states y (..., D1) -> (..., nc)."""
+        """s = A y for augmented states y (..., D1) -> (..., ncon)."""
         return np.asarray(y, float) @ self.A.T
 
     def violations(self, y: np.ndarray) -> np.ndarray:
-        """How far each s leaves its interval, max(0, lo - s, s - hi): (..., nc), 0 inside."""
+        """How far each s leaves its interval, max(0, lo - s, s - hi): (..., ncon), 0 inside."""
         s = self.values(y)
         lo, hi = np.array(self.lo), np.array(self.hi)
         return np.maximum(0.0, np.maximum(lo - s, s - hi))

@@ -80,7 +80,7 @@ class Evaluations:
         self._val = self._der = None
 
     def values(self, x: np.ndarray) -> tuple[float, np.ndarray]:
-        """J and g (nc*H,) at x."""
+        """J and g (ncon*H,) at x."""
         key = np.asarray(x, float).tobytes()
         if key == self._dkey:
             return self._der[0], self._der[2]

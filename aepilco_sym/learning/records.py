@@ -43,16 +43,16 @@ class TrialRecord:
     J_cost: float | None = None  # J's two parts at the policy kept: sum_t E[c_t] ...
     J_explore: float | None = None  # ... and the weighted exploration term (J = sum of both)
     pred_info: np.ndarray | None = None  # (H,) predicted information gain I_t, t = 1..H
-    # chance constraints (objective/constraints.py), nc of them; None: unconstrained run
-    pred_margin: np.ndarray | None = None  # (nc, H) predicted margin m_jt (>= 0: bounds kept)
-    pred_con_mean: np.ndarray | None = None  # (nc, H) predicted mean of each constrained s_t
-    pred_con_std: np.ndarray | None = None  # (nc, H) its predicted std
+    # chance constraints (objective/constraints.py), ncon of them; None: unconstrained run
+    pred_margin: np.ndarray | None = None  # (ncon, H) predicted margin m_jt (>= 0: bounds kept)
+    pred_con_mean: np.ndarray | None = None  # (ncon, H) predicted mean of each constrained s_t
+    pred_con_std: np.ndarray | None = None  # (ncon, H) its predicted std
     penalty: float | None = None  # P = sum max(0, -g)^2 at the policy kept (unweighted)
     opt_feasible: bool | None = None  # the search's point keeps every predicted bound
     opt_restored: bool | None = None  # IPOPT: its start (the penalty point) was infeasible
-    real_violations: np.ndarray | None = None  # (nc,) steps t = 1..H of the trial's rollouts
+    real_violations: np.ndarray | None = None  # (ncon,) steps t = 1..H of the trial's rollouts
     # with the true state outside the bounds (all rollouts of the trial summed)
-    real_violation_max: np.ndarray | None = None  # (nc,) the largest distance outside, 0 if
+    real_violation_max: np.ndarray | None = None  # (ncon,) the largest distance outside, 0 if
     # none, in the constrained quantity's units
 
     def summary(self) -> dict:
@@ -78,10 +78,10 @@ def _jsonable(v):
 
 def rollout_violations(constraints, problem, rollouts) -> tuple[np.ndarray, np.ndarray]:
     """Real violations of ``constraints`` (problems.ConstraintSet) in ``rollouts``: the count
-    of steps t = 1..H with the true state outside the bounds (nc,) and the largest distance
-    outside (nc,), over all rollouts."""
+    of steps t = 1..H with the true state outside the bounds (ncon,) and the largest distance
+    outside (ncon,), over all rollouts."""
     v = np.concatenate([constraints.violations(problem.augment(r.x_true[1:]))
-                        for r in rollouts])  # (steps, nc)
+                        for r in rollouts])  # (steps, ncon)
     return (v > 0).sum(axis=0).astype(np.int64), v.max(axis=0)
 
 

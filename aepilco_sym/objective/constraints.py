@@ -24,7 +24,7 @@ a smoothed margin >= 0 implies both bounds. Searches see the scaled margin g_jt 
 
 The rows IPOPT is given (``CONSTRAINT_FORMS``):
 
-* ``step``: every g_jt >= 0, nc H rows; their Jacobian costs about H/3 gradients of J;
+* ``step``: every g_jt >= 0, ncon H rows; their Jacobian costs about H/3 gradients of J;
 * ``smooth``: one row per constraint, the soft minimum over the horizon
   s_j = -TAU ln sum_t exp(-g_jt / TAU) <= min_t g_jt, so s_j >= 0 still implies every step's
   bounds (conservative by at most TAU ln H half-widths, by about TAU ln k where k steps are
@@ -65,14 +65,14 @@ def risk_z(risk: float) -> float:
 
 
 @cache
-def margin_function(problem, nc: int) -> ca.Function:
+def margin_function(problem, ncon: int) -> ca.Function:
     """SX Function ``margins(m, S, A, lo, hi, z) -> (mu, sd, margin, g)`` for one predicted
-    state x_t ~ N(m (D0,), S (D0, D0)) and nc constraints A (nc, D1), lo, hi (nc,): mu, sd and
-    the smoothed margin m_t (nc,) of the module docstring in the constrained quantity's units,
-    and g = m_t / w (nc,) in units of the half-width."""
+    state x_t ~ N(m (D0,), S (D0, D0)) and ncon constraints A (ncon, D1), lo, hi (ncon,): mu, sd and
+    the smoothed margin m_t (ncon,) of the module docstring in the constrained quantity's units,
+    and g = m_t / w (ncon,) in units of the half-width."""
     D0, D1 = problem.n_state, problem.n_aug
     m, S = ca.SX.sym("m", D0), ca.SX.sym("S", D0, D0)
-    A, lo, hi = ca.SX.sym("A", nc, D1), ca.SX.sym("lo", nc), ca.SX.sym("hi", nc)
+    A, lo, hi = ca.SX.sym("A", ncon, D1), ca.SX.sym("lo", ncon), ca.SX.sym("hi", ncon)
     z = ca.SX.sym("z")
     Mt, St, Ct = trig_moments(m, S, problem.angle_idx)
     q = S @ Ct
@@ -87,15 +87,15 @@ def margin_function(problem, nc: int) -> ca.Function:
 
 
 def horizon_margins(problem, Ms, Ss, con):
-    """Over the horizon: mu, sd, margin (nc, H), the scaled margins g (nc*H,), row j*H + t-1
-    = g_jt, and their soft minima s (nc,) ('smooth' form), from the predicted means Ms and
+    """Over the horizon: mu, sd, margin (ncon, H), the scaled margins g (ncon*H,), row j*H + t-1
+    = g_jt, and their soft minima s (ncon,) ('smooth' form), from the predicted means Ms and
     covariances Ss (lists of H MX) and the constraint symbols con = [A, lo, hi, z]."""
     A, lo, hi, z = con
-    nc = A.shape[0]
-    fn = margin_function(problem, nc)
+    ncon = A.shape[0]
+    fn = margin_function(problem, ncon)
     cols = [fn(m, S, A, lo, hi, z) for m, S in zip(Ms, Ss, strict=True)]
     mu, sd, margin, G = (ca.horzcat(*[c[i] for c in cols]) for i in range(4))
-    soft = ca.vertcat(*[-TAU * ca.logsumexp(-G[j, :].T / TAU) for j in range(nc)])
+    soft = ca.vertcat(*[-TAU * ca.logsumexp(-G[j, :].T / TAU) for j in range(ncon)])
     return mu, sd, margin, ca.vec(G.T), soft
 
 
@@ -110,7 +110,7 @@ class ConstraintGraph:
 
     All take the objective's inputs (graph.INPUT_NAMES) then CON_INPUT_NAMES:
 
-    * ``values``: -> J, g (nc*H,), margin, mu, sd (nc, H), P (shift 0), s (nc,); one forward
+    * ``values``: -> J, g (ncon*H,), margin, mu, sd (ncon, H), P (shift 0), s (ncon,); one forward
       pass;
     * ``derivs(form)``: -> J, dJ/dtheta (n_params,), r, dr/dtheta (rows, n_params) for the
       rows r of ``form`` (g, or s for 'smooth'): IPOPT's first derivatives, one forward and
@@ -118,10 +118,10 @@ class ConstraintGraph:
     * ``penalised``: with rho, shift -> F = J + rho P_shift, dF/dtheta, P_shift.
     """
 
-    def __init__(self, ins, names, theta, J, Ms, Ss, problem, nc: int):
-        A = ca.MX.sym("con_A", nc, problem.n_aug)
-        lo, hi, z = ca.MX.sym("con_lo", nc), ca.MX.sym("con_hi", nc), ca.MX.sym("con_z")
-        self.nc, self.H = nc, len(Ms)
+    def __init__(self, ins, names, theta, J, Ms, Ss, problem, ncon: int):
+        A = ca.MX.sym("con_A", ncon, problem.n_aug)
+        lo, hi, z = ca.MX.sym("con_lo", ncon), ca.MX.sym("con_hi", ncon), ca.MX.sym("con_z")
+        self.ncon, self.H = ncon, len(Ms)
         self._theta, self._J = theta, J
         self._ins = [*ins, A, lo, hi, z]
         self._names = [*names, *CON_INPUT_NAMES]

@@ -113,7 +113,7 @@ class Objective:
 
     @property
     def n_constraint_rows(self) -> int:
-        """The rows IPOPT sees: nc * H ('step'), nc ('smooth'); 0 without constraints."""
+        """The rows IPOPT sees: ncon * H ('step'), ncon ('smooth'); 0 without constraints."""
         if self.constraints is None:
             return 0
         return self.constraints.n * (self.H if self.constraint_form == "step" else 1)
@@ -132,10 +132,10 @@ class Objective:
         return float(F) - self.J_offset, np.array(dF).ravel(), float(P)
 
     def constraint_values(self, theta) -> dict:
-        """One forward pass: J (without penalty), the scaled margins g (nc*H,) (row j*H + t-1:
-        constraint j at step t, in units of its half-width), margin, mu, sd (nc, H) in the
+        """One forward pass: J (without penalty), the scaled margins g (ncon*H,) (row j*H + t-1:
+        constraint j at step t, in units of its half-width), margin, mu, sd (ncon, H) in the
         constrained quantity's units, P = sum max(0, -g)^2, and ``rows``, what IPOPT sees
-        (g, or for 'smooth' the soft minima (nc,))."""
+        (g, or for 'smooth' the soft minima (ncon,))."""
         J, g, margin, mu, sd, P, soft = self._cons().values(self._theta(theta), *self._data,
                                                             *self._con)
         g = np.array(g).ravel()
@@ -161,7 +161,7 @@ class Objective:
     def breakdown(self, theta) -> dict:
         """J, its two parts (cost = sum_t E[c_t], explore = J - cost) and per step E[c_t],
         Var[c_t], ln|Sigma_t|, the information gain I_t (H,), M_t (H, D0), Sigma_t (H, D0, D0);
-        with constraints also margin, con_mu, con_sd (nc, H) and the penalty P (unweighted;
+        with constraints also margin, con_mu, con_sd (ncon, H) and the penalty P (unweighted;
         J here never includes it)."""
         J, Ec, Vc, LD, M, Sig, info = self.functions.breakdown(self._theta(theta), *self._data)
         D0, H = self.problem.n_state, self.H

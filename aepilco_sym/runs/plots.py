@@ -58,11 +58,11 @@ def plot_constraints(rec: TrialRecord, problem: Problem, constraints, z: float,
     """Per constraint (problems.ConstraintSet): the predicted mean of the constrained s_t with
     its mean +- z std band (what the search kept inside the bounds), the bounds, and s_t of
     the trial's (last) real rollout with every step outside them marked."""
-    nc = constraints.n
+    ncon = constraints.n
     t = np.arange(1, rec.pred_con_mean.shape[1] + 1) * problem.dt
-    fig, axes = plt.subplots(nc, 1, figsize=(7, 3.2 * nc), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(ncon, 1, figsize=(7, 3.2 * ncon), sharex=True, squeeze=False)
     real = constraints.values(problem.augment(rec.rollouts[-1].x_true[1:])) if rec.rollouts \
-        else None  # (H, nc); a summary-only record has no rollout
+        else None  # (H, ncon); a summary-only record has no rollout
     for j, ax in enumerate(axes[:, 0]):
         mu, sd = rec.pred_con_mean[j], rec.pred_con_std[j]
         ax.fill_between(t, mu - z * sd, mu + z * sd, alpha=0.25,
