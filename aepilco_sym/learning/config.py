@@ -127,7 +127,8 @@ class LearnerConfig:
     'smooth' (one soft minimum over the horizon per constraint, conservative)."""
     penalty_weight: float = 100.0
     """rho: with constraints, the BFGS searches and L-BFGS-B minimise J + rho P, P the summed
-    squared negative margins in units of each half-width; IPOPT takes the constraints as
+    Huber function of the negative margins in units of each half-width
+    (objective/constraints.py); IPOPT takes the constraints as
     constraints, and minimises J + rho P only to restore an infeasible start
     (learning/constrained.py)."""
 

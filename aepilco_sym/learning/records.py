@@ -47,7 +47,7 @@ class TrialRecord:
     pred_margin: np.ndarray | None = None  # (ncon, H) predicted margin m_jt (>= 0: bounds kept)
     pred_con_mean: np.ndarray | None = None  # (ncon, H) predicted mean of each constrained s_t
     pred_con_std: np.ndarray | None = None  # (ncon, H) its predicted std
-    penalty: float | None = None  # P = sum max(0, -g)^2 at the policy kept (unweighted)
+    penalty: float | None = None  # P = sum h(max(0, -g)) at the policy kept (unweighted)
     opt_feasible: bool | None = None  # the search's point keeps every predicted bound
     opt_restored: bool | None = None  # IPOPT: its start (the penalty point) was infeasible
     real_violations: np.ndarray | None = None  # (ncon,) steps t = 1..H of the trial's rollouts

@@ -30,9 +30,15 @@ The rows IPOPT is given (``CONSTRAINT_FORMS``):
   bounds (conservative by at most TAU ln H half-widths, by about TAU ln k where k steps are
   near their bound); its Jacobian costs about one gradient.
 
-The penalty of the BFGS searches (SafePILCO-style, soft) is always over every step:
+The penalty of the BFGS searches (SafePILCO-style, soft) is always over every step, on the
+violations v_jt = max(0, shift - g_jt) (P = P_0; shift > 0 aims inside):
 
-    P_shift = sum_jt max(0, shift - g_jt)^2    (P = P_0; the restoration start uses shift > 0).
+    P_shift = sum_jt h(v_jt),   h(v) = v^2 (v <= 1),  2 v - 1 (v > 1)   (Huber: C^1),
+
+quadratic for violations up to one half-width and linear beyond: a purely quadratic P made
+the first trials' searches fail at once where a random policy's predicted cart left the
+track by 60 half-widths (J + rho P ~ 5e6, its gradient ~ 4e8: two failed line searches, the
+random policy kept, the real cart 8-10 m off the track for 7 trials of one seed).
 """
 
 from __future__ import annotations
@@ -100,8 +106,10 @@ def horizon_margins(problem, Ms, Ss, con):
 
 
 def penalty(g, shift):
-    """P = sum max(0, shift - g)^2 over the scaled margins g (module docstring)."""
-    return ca.sumsqr(ca.fmax(0, shift - g))
+    """P_shift = sum h(max(0, shift - g)) over the scaled margins g, h the Huber function of
+    the module docstring."""
+    v = ca.fmax(0, shift - g)
+    return ca.sum1(ca.if_else(v <= 1, v**2, 2 * v - 1))
 
 
 class ConstraintGraph:

@@ -125,17 +125,17 @@ class Objective:
         return self.functions.constraints
 
     def merit(self, theta, rho: float, shift: float = 0.0) -> tuple[float, np.ndarray, float]:
-        """F = J + rho P_shift, dF/dtheta (n_params,) and P_shift = sum max(0, shift - g)^2
+        """F = J + rho P_shift, dF/dtheta (n_params,) and P_shift = sum h(max(0, shift - g))
         at theta: the BFGS searches' objective (shift 0) and the restoration start's (IPOPT)."""
         F, dF, P = self._cons().penalised(self._theta(theta), *self._data, *self._con, rho,
                                           shift)
         return float(F) - self.J_offset, np.array(dF).ravel(), float(P)
 
     def constraint_values(self, theta) -> dict:
-        """One forward pass: J (without penalty), the scaled margins g (ncon*H,) (row j*H + t-1:
-        constraint j at step t, in units of its half-width), margin, mu, sd (ncon, H) in the
-        constrained quantity's units, P = sum max(0, -g)^2, and ``rows``, what IPOPT sees
-        (g, or for 'smooth' the soft minima (ncon,))."""
+        """One forward pass: J (without penalty), the scaled margins g (ncon*H,) (row
+        j*H + t-1: constraint j at step t, in units of its half-width), margin, mu, sd
+        (ncon, H) in the constrained quantity's units, P = sum h(max(0, -g)) (h: Huber), and
+        ``rows``, what IPOPT sees (g, or for 'smooth' the soft minima (ncon,))."""
         J, g, margin, mu, sd, P, soft = self._cons().values(self._theta(theta), *self._data,
                                                             *self._con)
         g = np.array(g).ravel()

@@ -43,6 +43,12 @@ def synthetic():
                              constraints=[("x", -1.5, 1.0), TIP], risk=0.1)
 
 
+def huber(v) -> float:
+    """sum h(v), h(v) = v^2 for v <= 1 and 2 v - 1 beyond (objective/constraints.py)."""
+    v = np.asarray(v, float)
+    return float(np.sum(np.where(v <= 1, v**2, 2 * v - 1)))
+
+
 def test_declarations_resolve_by_name_index_and_weights():
     cs = CARTPOLE.constraint_set([("x", -0.2, 0.2), (3, -1, 7), TIP])
     assert cs.labels == ("x", "th", "tip") and cs.lo == (-0.2, -1.0, -0.6)
@@ -101,7 +107,7 @@ def test_margins_match_the_breakdown_and_the_numpy_reference(shared):
     assert np.all(b["margin"] >= exact - SMOOTH * w - 1e-12)
     g = obj.constraint_values(th)["g"]
     np.testing.assert_allclose(g, (b["margin"] / w).ravel(), rtol=1e-12)  # row j*H + t-1
-    assert b["penalty"] == pytest.approx(np.sum(np.minimum(g, 0) ** 2), rel=1e-12)
+    assert b["penalty"] == pytest.approx(huber(np.maximum(-g, 0)), rel=1e-12)
 
 
 @pytest.mark.parametrize("shift", [0.0, 0.3])
@@ -115,16 +121,17 @@ def test_the_constraint_jacobian_and_the_penalty_gradient_match_finite_differenc
     J, dJ, g, jac = obj.constraint_derivs(th)
     assert jac.shape == (2 * obj.H, obj.n_params) and obj.n_constraint_rows == 2 * obj.H
     assert np.any(g < 0) and np.any(g > 0)  # both sides of the penalty's kink are tested
+    assert shift == 0 or np.any(g < -1)  # and its linear part (violations > 1 half-width)
     fd = np.array([central_fd(lambda t, i=i: obj.constraint_values(t)["g"][i], th)
                    for i in range(len(g))])
     assert rel_err(jac, fd) < 1e-6
     assert rel_err(dJ, central_fd(lambda t: obj.constraint_values(t)["J"], th)) < 1e-6
     pen = obj.with_penalty(30.0)
     F, dF = pen.value_and_grad(th)
-    assert F == pytest.approx(J + 30.0 * np.sum(np.minimum(g, 0) ** 2), rel=1e-12)
+    assert F == pytest.approx(J + 30.0 * huber(np.maximum(-g, 0)), rel=1e-12)
     assert rel_err(dF, central_fd(lambda t: pen.value_and_grad(t)[0], th)) < 1e-6
     F, dF, P = obj.merit(th, 7.0, 0.05)  # the restoration start's merit J + rho P_shift
-    assert P == pytest.approx(np.sum(np.maximum(0.05 - g, 0) ** 2), rel=1e-12)
+    assert P == pytest.approx(huber(np.maximum(0.05 - g, 0)), rel=1e-12)
     assert F == pytest.approx(J + 7.0 * P, rel=1e-12)
     assert rel_err(dF, central_fd(lambda t: obj.merit(t, 7.0, 0.05)[0], th)) < 1e-6
 

@@ -20,6 +20,12 @@ FAST = {"max_iter": 3, "n_centres": 5}
 TRACK = (("x", -0.2, 0.2),)
 
 
+def huber(v) -> float:
+    """sum h(v), h(v) = v^2 for v <= 1 and 2 v - 1 beyond (objective/constraints.py)."""
+    v = np.asarray(v, float)
+    return float(np.sum(np.where(v <= 1, v**2, 2 * v - 1)))
+
+
 def test_constraint_settings_round_trip_through_json():
     cfg = LearnerConfig(constraints=[["x", -0.2, 0.2], [[1, 0, 0, 0, 0.5, 0], -1, 1, "tip"]],
                         risk=0.1, penalty_weight=30.0, optimizer="ipopt")
@@ -89,7 +95,7 @@ def test_a_short_constrained_run_records_margins_and_violations(tmp_path, optimi
         assert np.all(r.pred_margin <= exact + 1e-12) and np.all(r.pred_margin > exact - 2e-3)
         assert r.opt_feasible == bool(np.min(r.pred_margin) >= 0)
         assert (r.opt_restored is None) == (optimizer != "ipopt")
-        assert r.penalty == pytest.approx(np.sum(np.minimum(r.pred_margin / 0.2, 0) ** 2))
+        assert r.penalty == pytest.approx(huber(np.maximum(-r.pred_margin / 0.2, 0)))
     for arrays in (True, False):  # the .npz and trials.jsonl alone say the same
         back = folder.load_trials(out, arrays=arrays)
         for a, b in zip(back, recs, strict=True):
