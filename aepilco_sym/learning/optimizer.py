@@ -80,7 +80,9 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
     method 'lbfgsb': scipy L-BFGS-B, one iteration per line search, at most 3 max_iter + 20
     evaluations. 'bfgs-wp', 'bfgs-wp-orig': bfgs.bfgs_wolfe with that preset, at most 30
     evaluations per line search.
-    'ipopt': IPOPT with a limited-memory Hessian on the same graph, ``max_iter`` iterations.
+    'ipopt': IPOPT with a limited-memory Hessian on the same graph, ``max_iter`` iterations;
+    with constraints the penalty search first (``max_iter`` line searches), then IPOPT on the
+    constrained NLP from its point (learning/constrained.py).
     ``stall = (window, rel_tol)`` (the BFGS searches only) ends the search earlier, once ``window``
     line searches lowered J by less than ``rel_tol`` relative (``Stall``); ``max_iter`` is
     then the cap. ``callback(n_eval, J, best_J)``.
