@@ -4,7 +4,12 @@
 - ``"bfgs-wp"``: full BFGS with a Wolfe-Powell line search (bfgs.py, preset "bfgs-wp": the
   Nocedal-Wright zoom, slope-ratio first step, steepest descent after a failure), the default;
 - ``"bfgs-wp-orig"``: the original package's own BFGS search (bfgs.py, preset "bfgs-wp-orig");
-- ``"ipopt"``: IPOPT with a limited-memory Hessian.
+- ``"ipopt"``: IPOPT with a limited-memory Hessian; on an objective with chance constraints
+  (objective/constraints.py) the constrained NLP of learning/constrained.py.
+
+With constraints, the BFGS searches and L-BFGS-B minimise J + rho P (the objective's penalty
+weight rho, Objective.with_penalty), and the result says whether the point found keeps every
+predicted bound (``feasible``, ``min_margin``).
 
 All return the best parameters seen (copied at evaluation time, so later iterates cannot
 overwrite them), the history of J, and the solver's own status; a failure is reported in
@@ -23,6 +28,7 @@ from scipy.optimize import minimize
 from ..util.tracker import BestTracker
 from ..util.validate import integer
 from .bfgs import PRESETS, bfgs_wolfe
+from .constrained import ipopt_constrained
 
 METHODS = ("lbfgsb", "bfgs-wp", "bfgs-wp-orig", "ipopt")
 
@@ -41,6 +47,11 @@ class OptimResult:
     n_eval: int = 0
     J0: float = float("nan")
     n_failed: int = 0  # evaluations with a non-finite J or gradient (told to the solver as large)
+    #: with constraints (None without): whether every scaled margin at theta is >= 0, the
+    #: smallest one, and whether IPOPT's start (the penalty search's point) was infeasible
+    feasible: bool | None = None
+    min_margin: float | None = None
+    restored: bool | None = None
 
 
 class Stall:
@@ -69,7 +80,9 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
     method 'lbfgsb': scipy L-BFGS-B, one iteration per line search, at most 3 max_iter + 20
     evaluations. 'bfgs-wp', 'bfgs-wp-orig': bfgs.bfgs_wolfe with that preset, at most 30
     evaluations per line search.
-    'ipopt': IPOPT with a limited-memory Hessian on the same graph, ``max_iter`` iterations.
+    'ipopt': IPOPT with a limited-memory Hessian on the same graph, ``max_iter`` iterations;
+    with constraints the penalty search first (``max_iter`` line searches), then IPOPT on the
+    constrained NLP from its point (learning/constrained.py).
     ``stall = (window, rel_tol)`` (the BFGS searches only) ends the search earlier, once ``window``
     line searches lowered J by less than ``rel_tol`` relative (``Stall``); ``max_iter`` is
     then the cap. ``callback(n_eval, J, best_J)``.
@@ -86,19 +99,32 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
     if tr.best_x is None:
         raise ValueError("the objective or its gradient is not finite at the initial "
                          f"parameters (J = {tr.history[0]})")
-    if method == "lbfgsb":
-        res = minimize(tr, theta0, jac=True, method="L-BFGS-B",
-                       options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
-        status, success, nit = str(res.message), bool(res.success), int(res.nit)
-    elif method in PRESETS:
-        rule = None if stall is None else Stall(*stall)
-        _, _, nit, status = bfgs_wolfe(tr, theta0, int(max_iter), PRESETS[method], stop=rule)
-        success = status in ("iteration limit", "stalled")
+    constrained = getattr(objective, "constraints", None) is not None
+    if method == "ipopt" and constrained:
+        r = ipopt_constrained(objective, theta0, int(max_iter), ipopt_options, callback)
+        res = OptimResult(theta=r.best.x, J=r.best.J, history=r.best.history,
+                          status=r.status, success=r.success, n_iter=r.n_iter,
+                          n_eval=r.n_value + r.n_deriv + r.n_restore, J0=r.J0,
+                          n_failed=tr.n_failed + r.n_failed, restored=r.restored)
     else:
-        status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
-    return OptimResult(theta=tr.best_x, J=tr.best_value, history=tr.history, status=status,
-                       success=success, n_iter=nit, n_eval=len(tr.history), J0=J0,
-                       n_failed=tr.n_failed)
+        if method == "lbfgsb":
+            out = minimize(tr, theta0, jac=True, method="L-BFGS-B",
+                           options={"maxiter": int(max_iter), "maxfun": 3 * int(max_iter) + 20})
+            status, success, nit = str(out.message), bool(out.success), int(out.nit)
+        elif method in PRESETS:
+            rule = None if stall is None else Stall(*stall)
+            _, _, nit, status = bfgs_wolfe(tr, theta0, int(max_iter), PRESETS[method],
+                                           stop=rule)
+            success = status in ("iteration limit", "stalled")
+        else:
+            status, success, nit = _ipopt(objective, theta0, tr, int(max_iter), ipopt_options)
+        res = OptimResult(theta=tr.best_x, J=tr.best_value, history=tr.history,
+                          status=status, success=success, n_iter=nit,
+                          n_eval=len(tr.history), J0=J0, n_failed=tr.n_failed)
+    if constrained:  # every step's margin at the point returned
+        res.min_margin = float(np.min(objective.constraint_values(res.theta)["g"]))
+        res.feasible = res.min_margin >= 0
+    return res
 
 
 class _IpoptIterates(ca.Callback):
