@@ -34,6 +34,7 @@ nav:
       - Your own system: guide/own-system.md
       - The learner's settings: guide/settings.md
       - Exploration modes: guide/exploration.md
+      - Constraints: guide/constraints.md
       - Gymnasium: guide/gymnasium.md
       - Exporting a policy: guide/export.md
       - Logged transitions: guide/offline.md
