@@ -1,7 +1,7 @@
 """Run the reproduction grid: systems x methods x seeds, one learner run (run folder) each.
 
-    python -m paper_repro.run [--systems S ...] [--methods M ...] [--fig3] [--seeds N]
-                              [--variant V] [--quick] [--workers K]
+    python -m paper_repro.run [--systems S ...] [--methods M ...] [--fig3]
+                              [--seeds N | --seed-list K ...] [--variant V] [--quick] [--workers K]
                               [--scheduler tcp://HOST:PORT] [--out DIR] [--no-commit]
 
 Seeds are shared across methods, so comparisons are paired. Finished runs are skipped and
@@ -140,6 +140,8 @@ def main(argv=None) -> int:
     ap.add_argument("--fig3", action="store_true",
                     help="also run the paper's Figure 3 alphas (aepilco-fixed@alpha)")
     ap.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    ap.add_argument("--seed-list", type=int, nargs="+", default=None, metavar="K",
+                    help="exactly these seeds instead of 0..N-1 (e.g. a grid's failures)")
     ap.add_argument("--variant", choices=VARIANTS, default="paper")
     ap.add_argument("--quick", action="store_true", help="2 seeds, 2 trials, tiny budgets")
     ap.add_argument("--workers", type=int, default=2)
@@ -150,12 +152,14 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.seeds < 1 or a.workers < 1:
         ap.error("--seeds and --workers must be >= 1")
+    if a.seed_list is not None and min(a.seed_list) < 0:
+        ap.error(f"--seed-list takes seeds >= 0, got {min(a.seed_list)}")
     for m in a.methods:
         try:
             parse_method(m)
         except ValueError as exc:
             ap.error(str(exc))
-    seeds = range(2 if a.quick else a.seeds)
+    seeds = range(2 if a.quick else a.seeds) if a.seed_list is None else sorted(set(a.seed_list))
     tasks = make_tasks(a.systems, a.methods, seeds, a.variant, a.quick, a.out, a.fig3)
     client = None
     if a.scheduler:

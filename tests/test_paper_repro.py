@@ -183,3 +183,14 @@ def test_finished_runs_are_committed_and_the_report_needs_only_those_files(tmp_p
                         str(tmp_path / "res"), "--markdown", str(tmp_path / "r.md")]) == 0
     assert "| cartpole | pilco | 1 |" in (tmp_path / "r.md").read_text()
     shutil.rmtree(clone)
+
+
+def test_seed_list_runs_exactly_those_seeds(monkeypatch, capsys):
+    seen = []
+    monkeypatch.setattr(run, "run_grid", lambda tasks, **kw: seen.extend(tasks))
+    assert run.main(["--systems", "pendubot", "--methods", "pilco", "--seed-list", "8", "6",
+                      "8", "--no-commit"]) == 0
+    assert sorted(t.seed for t in seen) == [6, 8]
+    with pytest.raises(SystemExit):
+        run.main(["--seed-list", "-1"])
+    assert "--seed-list takes seeds >= 0, got -1" in capsys.readouterr().err
