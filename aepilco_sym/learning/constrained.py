@@ -26,8 +26,8 @@ feasible region (theta_max_fact THETA_MAX_FACT: trial points violating the bound
 than that, in half-widths summed over rows, are rejected).
 
 IPOPT runs at most ``max_iter`` iterations inside a box of +-TRUST around its start, and
-stops earlier (User_Requested_Stop) once the best feasible J has improved by less than
-STALL_TOL (relative) over STALL_WINDOW iterations.
+stops earlier (User_Requested_Stop) once the lowest J of its own feasible iterates has
+improved by less than STALL_TOL (relative) over STALL_WINDOW iterations (``Stall``).
 
 Returned point: the lowest J among the iterates whose margins are all >= 0 (IPOPT's
 intermediate iterates can be infeasible); if none is, the least-violating one, reported as
@@ -204,7 +204,6 @@ class FeasibleBest:
     J: float = math.inf
     g_min: float = -math.inf  # smallest scaled margin at x
     history: list = field(default_factory=list)  # J of every iterate recorded
-    best_feasible: list = field(default_factory=list)  # best feasible J after each record
 
     def record(self, x, J: float, g: np.ndarray) -> None:
         J = float(J)
@@ -222,23 +221,32 @@ class FeasibleBest:
             better = gmin > self.g_min  # the least violation
         if self.x is None or better:
             self.x, self.J, self.g_min = np.array(x, float, copy=True), J, gmin
-        self.best_feasible.append(self.J if self.feasible else math.inf)
 
     def _skip(self) -> None:
         self.history.append(math.inf)
-        self.best_feasible.append(self.J if self.feasible else math.inf)
 
     @property
     def feasible(self) -> bool:
         return self.g_min >= 0
 
-    def stalled(self, window: int = STALL_WINDOW, tol: float = STALL_TOL) -> bool:
-        """Whether a feasible point is known and the best feasible J improved by less than
-        ``tol`` (relative) over the last ``window`` records."""
-        b = self.best_feasible
-        if len(b) <= window or not math.isfinite(b[-1 - window]):
+
+class Stall:
+    """IPOPT's progress rule: true once IPOPT's own iterates include a feasible one and the
+    lowest feasible J among them improved by less than ``tol`` (relative) over the last
+    ``window`` iterates. The start points do not count: a feasible previous policy must not
+    end IPOPT before it has reached the bounds itself."""
+
+    def __init__(self, window: int = STALL_WINDOW, tol: float = STALL_TOL):
+        self.window, self.tol = window, tol
+        self.best: list[float] = []  # lowest feasible J of the iterates so far, per iterate
+
+    def __call__(self, J: float, g_min: float) -> bool:
+        prev = self.best[-1] if self.best else math.inf
+        self.best.append(min(prev, J) if g_min >= 0 and math.isfinite(J) else prev)
+        if len(self.best) <= self.window:
             return False
-        return b[-1 - window] - b[-1] < tol * abs(b[-1 - window])
+        before = self.best[-1 - self.window]
+        return math.isfinite(before) and before - self.best[-1] < self.tol * abs(before)
 
 
 @dataclass
@@ -281,11 +289,13 @@ def ipopt_constrained(objective, theta0: np.ndarray, max_iter: int, extra: dict 
     best.record(start, Js, gs)
     restored = bool(np.min(gs) < 0)
 
+    stall = Stall()
+
     def record(x, J, g) -> bool:
         best.record(x, J, g)
         if callback is not None:
             callback(len(best.history), J, best.J)
-        return best.stalled()
+        return stall(J, float(np.min(g)) if np.all(np.isfinite(g)) else -math.inf)
 
     nlp = _NLP(ev, n, m)
     it_cb = _Iterates(n, m, record)

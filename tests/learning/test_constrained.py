@@ -12,7 +12,7 @@ import pytest
 
 import aepilco_sym as ae
 from aepilco_sym.learning import optimize_policy
-from aepilco_sym.learning.constrained import Evaluations, FeasibleBest, ipopt_constrained
+from aepilco_sym.learning.constrained import Evaluations, FeasibleBest, Stall, ipopt_constrained
 from aepilco_sym.objective.constraints import risk_z
 from aepilco_sym.problems import CARTPOLE
 
@@ -129,13 +129,11 @@ def test_the_best_point_is_the_lowest_feasible_one_else_the_least_violating():
     assert b.history == [5.0, 3.0, 9.0, 1.0, 8.0, np.inf]
 
 
-def test_ipopt_stops_once_the_best_feasible_j_stalls():
-    b = FeasibleBest()
-    for k in range(12):
-        b.record(np.array([k]), 10.0 - 1e-6 * k, np.array([1.0]))
-    assert b.stalled(window=10, tol=1e-4)
-    assert not b.stalled(window=10, tol=1e-8)
-    c = FeasibleBest()
-    for k in range(12):  # never feasible: never stalled, IPOPT goes on
-        c.record(np.array([k]), 10.0, np.array([-1.0]))
-    assert not c.stalled(window=10, tol=1e-4)
+def test_ipopt_stops_once_its_own_best_feasible_j_stalls():
+    stall = Stall(window=3, tol=1e-4)
+    # infeasible iterates never stop it, however long: a feasible start must not either
+    assert not any(stall(5.0 - k, -0.1) for k in range(10))
+    answers = [stall(J, 0.2) for J in (9.0, 8.0, 7.99999, 7.99998, 7.99997)]
+    assert answers == [False, False, False, False, True]
+    slow = Stall(window=3, tol=1e-8)
+    assert not any(slow(J, 0.2) for J in (9.0, 8.0, 7.99999, 7.99998, 7.99997))
