@@ -100,7 +100,7 @@ def fitc_neg_log_marglik(hyp_a, Xu, X, y, settings: GPTrainSettings | None = Non
 
 
 def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
-               settings: GPTrainSettings | None = None, rng=None):
+               settings: GPTrainSettings | None = None, rng=None, stats: dict | None = None):
     """Train FITC sparse GPs: E outputs sharing Mu inducing inputs Xu.
 
     Init: Xu from Xu0 (warm start) or a random subset of the rows of X (rng); hyp from hyp0 or
@@ -108,6 +108,8 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
     Then the hyperparameters of all outputs and Xu are optimised jointly by L-BFGS-B on
     sum_a FITC-NLML_a + curb penalties (noise floor as a bound, Xu unbounded). Returns
     (hyp (D+2, E), Xu (Mu, D)), the best point evaluated (never worse than the start).
+    ``stats`` (a dict) gets ``evals`` increased by the objective evaluations made (those of
+    the initial subset fit included).
     """
     s = check_settings(settings)
     X, Y = check_xy(X, Y)
@@ -128,7 +130,7 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
     else:
         n_sub = min(N, s.fitc_init_subset)
         idx = np.sort(gen.choice(N, size=n_sub, replace=False))
-        hyp = train_full(X[idx], Y[idx], settings=s, rng=gen)
+        hyp = train_full(X[idx], Y[idx], settings=s, rng=gen, stats=stats)
     lsx = log_std(X)
     bounds = []
     for a in range(E):
@@ -169,6 +171,8 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
     if tracker.best_x is None:
         raise ValueError(f"non-finite FITC objective at the start hyp={hyp.tolist()}")
     run_lbfgsb(tracker, z0, bounds, s.max_iter, s.progress())
+    if stats is not None:
+        stats["evals"] = stats.get("evals", 0) + len(tracker.history)
     h, U = unpack(tracker.best_x)
     return h.copy(), U.copy()
 

@@ -68,14 +68,16 @@ def neg_log_marglik(hyp_a, X, y, settings: GPTrainSettings | None = None):
     return val + pv, g + pg
 
 
-def train_full(X, Y, hyp0=None, settings: GPTrainSettings | None = None, rng=None) -> np.ndarray:
+def train_full(X, Y, hyp0=None, settings: GPTrainSettings | None = None, rng=None,
+               stats: dict | None = None) -> np.ndarray:
     """Train the hyperparameters of E independent full GPs by L-BFGS-B (analytic gradients).
 
     X (N, D), Y (N, E); hyp0 (D+2, E) warm start (e.g. the previous trial's fit; clipped into
     the box, in particular onto the noise floor) or None for the default init (length-scales =
     std of X, sf = std of y, sn = sf/10). rng: numpy Generator / seed / None, used only for
     restarts. Returns hyp (D+2, E): per output the best point evaluated, so never worse than
-    the start. Raises ValueError if K_y is not positive definite at the start.
+    the start. Raises ValueError if K_y is not positive definite at the start. ``stats`` (a
+    dict) gets ``evals`` increased by the NLML evaluations made (all outputs and restarts).
     """
     s = check_settings(settings)
     X, Y = check_xy(X, Y)
@@ -110,6 +112,8 @@ def train_full(X, Y, hyp0=None, settings: GPTrainSettings | None = None, rng=Non
             xr = clip_to(x0 + s.restart_scale * gen.standard_normal(D + 2), bounds)
             run_lbfgsb(tracker, xr, bounds, s.max_iter, s.progress())
         out[:, a] = tracker.best_x
+        if stats is not None:
+            stats["evals"] = stats.get("evals", 0) + len(tracker.history)
     return out
 
 

@@ -8,7 +8,7 @@ so it is the same code path the objective differentiates.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -33,6 +33,8 @@ class GaussianProcess:
     iK: np.ndarray
     hyp: np.ndarray
     sparse: bool = False
+    #: objective evaluations the training made (fit_gp); None: built at given hyperparameters
+    train_evals: int | None = None
 
     @property
     def D(self) -> int:
@@ -78,11 +80,15 @@ def fit_gp(X, Y, *, seed: int = 0, hyp0=None, n_inducing: int | None = None,
     Y = as_array(np.asarray(Y, float).reshape(len(Y), -1) if np.ndim(Y) == 1 else Y, "Y",
                  (X.shape[0], "E"))
     rng = np.random.default_rng(seed)
+    stats = {"evals": 0}
     if n_inducing is not None and X.shape[0] > n_inducing:
-        hyp, Xu = train_fitc(X, Y, n_inducing, hyp0=hyp0, Xu0=Xu0, settings=settings, rng=rng)
-        return fitc_from_hyp(X, Y, Xu, hyp, settings)
-    hyp = train_full(X, Y, hyp0=hyp0, settings=settings, rng=rng)
-    return gp_from_hyp(X, Y, hyp)
+        hyp, Xu = train_fitc(X, Y, n_inducing, hyp0=hyp0, Xu0=Xu0, settings=settings, rng=rng,
+                             stats=stats)
+        gp = fitc_from_hyp(X, Y, Xu, hyp, settings)
+    else:
+        gp = gp_from_hyp(X, Y, train_full(X, Y, hyp0=hyp0, settings=settings, rng=rng,
+                                          stats=stats))
+    return replace(gp, train_evals=stats["evals"])
 
 
 def gp_from_hyp(X, Y, hyp) -> GaussianProcess:

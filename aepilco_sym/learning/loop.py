@@ -168,7 +168,8 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                           res.n_eval, res.J0, res.J, parts["Ec"],
                           np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
                           rule(real), [roll], hyp, Xu, theta, parts["logdet"],
-                          opt_failed=res.n_failed, exploration=config.exploration,
+                          opt_failed=res.n_failed, gp_evals=gp.train_evals,
+                          exploration=config.exploration,
                           J_cost=parts["cost"], J_explore=parts["explore"],
                           pred_info=parts["info"], **_constraint_fields(parts, res),
                           **_violation_fields(cons, p, [roll]))

@@ -265,7 +265,8 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                                        "J0", "J", "success")}
         fields["J0"], fields["J"] = (float("nan") if v is None else v
                                      for v in (fields["J0"], fields["J"]))
-        for name in ("opt_failed", "exploration", "J_cost", "J_explore", *CONSTRAINT_SCALARS):
+        for name in ("opt_failed", "gp_evals", "exploration", "J_cost", "J_explore",
+                     *CONSTRAINT_SCALARS):
             fields[name] = meta.get(name)  # absent in older run folders
         if arrays:
             npz = Path(out) / f"trial_{k:03d}.npz"

@@ -486,3 +486,29 @@ def test_progress_rule_ends_a_fit_early_near_the_same_optimum():
     assert v_full <= v_stop <= v_full + 0.1
     with pytest.raises(ValueError, match="stop_window"):
         GPTrainSettings(stop_window=0)
+
+
+@pytest.mark.parametrize("n_inducing", [None, 12])
+def test_fit_gp_counts_every_objective_evaluation(monkeypatch, n_inducing):
+    from aepilco_sym.gp import fit_gp
+    from aepilco_sym.gp import fitc as fitc_mod
+
+    rng = np.random.default_rng(12)
+    E = 2
+    X, Y, _ = sin_data(rng, 30, 2, noise=0.1, E=E)
+    calls = {"_nlml_full_core": 0, "_fitc_core": 0}
+    for mod, name in ((gt, "_nlml_full_core"), (fitc_mod, "_fitc_core")):
+        real = getattr(mod, name)
+
+        def counted(*a, real=real, name=name, **k):
+            calls[name] += 1
+            return real(*a, **k)
+
+        monkeypatch.setattr(mod, name, counted)
+    gp = fit_gp(X, Y, n_inducing=n_inducing, settings=GPTrainSettings(max_iter=8))
+    # each output's start is checked once outside the count; a FITC evaluation calls the
+    # core once per output (its initial hyperparameters: a full-GP fit on a subset)
+    full_evals = calls["_nlml_full_core"] - E
+    fitc_evals = 0 if n_inducing is None else (calls["_fitc_core"] - E) / E
+    assert full_evals > 0 and (n_inducing is None or fitc_evals > 0)
+    assert gp.train_evals == full_evals + fitc_evals
