@@ -1,7 +1,9 @@
 """FITC sparse GPs: E outputs sharing Mu inducing inputs Xu (Mu = ``n_inducing``).
 
 Negative log marginal likelihood with exact gradients in the hyperparameters and in Xu, joint
-training of both by L-BFGS-B, and the prediction weights. Cost O(N Mu^2) per evaluation.
+training of both by L-BFGS-B, and the prediction weights. Cost O(N Mu^2) per evaluation; the
+E outputs' terms of each evaluation run side by side on $AEPILCO_THREADS threads (outputs.py),
+with the same numbers on any thread count.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from ..util.tracker import BestTracker
 from ..util.validate import as_array, integer
 from .curbs import clip_to, hyp_bounds, penalty, run_lbfgsb
 from .full import train_full
+from .outputs import map_outputs, one_blas_thread
 from .se import LOG_2PI, CholeskyError, check_hyp, check_xy, chol, log_std, se_kernel
 from .settings import GPTrainSettings, check_settings
 
@@ -151,8 +154,8 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
         val = 0.0
         gh = np.empty((E, D + 2))
         gU = np.zeros((Mu, D))
-        for a in range(E):
-            v, g, gu = _fitc_core(h[:, a], U, X, Y[:, a], s.fitc_jitter)
+        terms = map_outputs(lambda a: _fitc_core(h[:, a], U, X, Y[:, a], s.fitc_jitter), E)
+        for a, (v, g, gu) in enumerate(terms):  # summed in output order: any thread count
             pv, pg = penalty(h[:, a], lsx, s)
             val += v + pv
             gh[a] = g + pg
@@ -167,10 +170,11 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
             raise ValueError(f"output {a}: FITC Cholesky failed at the start "
                              f"hyp[:, {a}]={hyp[:, a].tolist()} ({exc})") from None
     tracker = BestTracker(f, failures=(CholeskyError,))
-    tracker(z0)
-    if tracker.best_x is None:
-        raise ValueError(f"non-finite FITC objective at the start hyp={hyp.tolist()}")
-    run_lbfgsb(tracker, z0, bounds, s.max_iter, s.progress())
+    with one_blas_thread():
+        tracker(z0)
+        if tracker.best_x is None:
+            raise ValueError(f"non-finite FITC objective at the start hyp={hyp.tolist()}")
+        run_lbfgsb(tracker, z0, bounds, s.max_iter, s.progress())
     if stats is not None:
         stats["evals"] = stats.get("evals", 0) + len(tracker.history)
     h, U = unpack(tracker.best_x)

@@ -2,8 +2,8 @@
 training by L-BFGS-B, and the prediction weights beta, iK.
 
 Per output a, K_y = K + sn^2 I, zero mean; the log-determinant is 2 sum log diag L of the
-Cholesky factor. Cost O(N^3) per evaluation. No thread pools are created here; numpy/BLAS is
-used as configured by the caller.
+Cholesky factor. Cost O(N^3) per evaluation. The E outputs train side by side on
+$AEPILCO_THREADS threads (outputs.py), with the same numbers on any thread count.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from scipy.linalg.lapack import dpotri
 from ..util.tracker import BestTracker
 from ..util.validate import as_array
 from .curbs import clip_to, default_hyp, hyp_bounds, penalty, run_lbfgsb
+from .outputs import map_outputs, one_blas_thread
 from .se import LOG_2PI, CholeskyError, check_hyp, check_xy, chol, log_std, se_kernel
 from .settings import GPTrainSettings, check_settings
 
@@ -86,13 +87,16 @@ def train_full(X, Y, hyp0=None, settings: GPTrainSettings | None = None, rng=Non
     start = default_hyp(X, Y, s) if hyp0 is None else check_hyp(hyp0, D, E, "hyp0")
     gen = np.random.default_rng(rng)
     lsx = log_std(X)
-    out = np.empty((D + 2, E))
-    for a in range(E):
+    # every restart's perturbation drawn up front, output by output: the draws do not depend
+    # on the order the outputs finish in
+    kicks = [[gen.standard_normal(D + 2) for _ in range(s.restarts)] for _ in range(E)]
+
+    def one_output(a: int) -> tuple[np.ndarray, int]:
         y = Y[:, a]
         bounds = hyp_bounds(lsx, y, s)
         x0 = clip_to(start[:, a], bounds)
 
-        def f(h, y=y):
+        def f(h):
             v, g = _nlml_full_core(h, X, y)
             pv, pg = penalty(h, lsx, s)
             return v + pv, g + pg
@@ -108,13 +112,16 @@ def train_full(X, Y, hyp0=None, settings: GPTrainSettings | None = None, rng=Non
                              f"hyp[:, {a}]={x0.tolist()}")
         tracker(x0)
         run_lbfgsb(tracker, x0, bounds, s.max_iter, s.progress())
-        for _ in range(s.restarts):
-            xr = clip_to(x0 + s.restart_scale * gen.standard_normal(D + 2), bounds)
+        for kick in kicks[a]:
+            xr = clip_to(x0 + s.restart_scale * kick, bounds)
             run_lbfgsb(tracker, xr, bounds, s.max_iter, s.progress())
-        out[:, a] = tracker.best_x
-        if stats is not None:
-            stats["evals"] = stats.get("evals", 0) + len(tracker.history)
-    return out
+        return tracker.best_x, len(tracker.history)
+
+    with one_blas_thread():
+        fits = map_outputs(one_output, E)  # the outputs are independent GPs
+    if stats is not None:
+        stats["evals"] = stats.get("evals", 0) + sum(n for _, n in fits)
+    return np.column_stack([h for h, _ in fits])
 
 
 def precompute_full(X, Y, hyp):

@@ -512,3 +512,24 @@ def test_fit_gp_counts_every_objective_evaluation(monkeypatch, n_inducing):
     fitc_evals = 0 if n_inducing is None else (calls["_fitc_core"] - E) / E
     assert full_evals > 0 and (n_inducing is None or fitc_evals > 0)
     assert gp.train_evals == full_evals + fitc_evals
+
+
+@pytest.mark.parametrize("n_inducing", [None, 15])
+def test_training_gives_the_same_numbers_on_one_and_on_several_threads(n_inducing):
+    from aepilco_sym.gp import fit_gp
+    from aepilco_sym.native import set_block_threads
+
+    rng = np.random.default_rng(13)
+    X, Y, _ = sin_data(rng, 40, 2, noise=0.1, E=3)
+    fits = []
+    try:
+        for threads in (1, 2, 3):
+            set_block_threads(threads)
+            fits.append(fit_gp(X, Y, n_inducing=n_inducing, seed=2,
+                               settings=GPTrainSettings(max_iter=20, restarts=1)))
+    finally:
+        set_block_threads(None)
+    for gp in fits[1:]:
+        assert np.array_equal(gp.hyp, fits[0].hyp) and np.array_equal(gp.X, fits[0].X)
+        assert np.array_equal(gp.beta, fits[0].beta)
+        assert gp.train_evals == fits[0].train_evals
