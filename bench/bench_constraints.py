@@ -96,6 +96,8 @@ def cmd_run(a) -> None:
 def row(recs) -> tuple[str, str]:
     """(method-independent cells, a one-line summary) of one run's records."""
     ctrl = [r for r in recs if r.trial > 0]
+    if not ctrl:  # a run that has only its random rollout so far
+        return "| no controlled trial yet | | | | |", "no controlled trial yet"
     first, stayed = trials_to_success(recs)
     feas = [r.opt_feasible for r in ctrl]
     n_out = [int(np.sum(r.real_violations)) for r in ctrl]
@@ -125,7 +127,8 @@ def cmd_report(a) -> None:
         recs = folder.load_trials(out, arrays=False)
         cfg = folder.read_run(out).config
         print(f"| {out.name} " + row(recs)[0])
-        by_method.setdefault(cfg.optimizer, []).append(recs)
+        if any(r.trial > 0 for r in recs):  # the summary counts runs with a controlled trial
+            by_method.setdefault(cfg.optimizer, []).append(recs)
     print()
     for method, runs_m in by_method.items():
         firsts = [trials_to_success(r)[0] for r in runs_m]
