@@ -18,7 +18,7 @@ from ..util.validate import as_array, integer
 from .curbs import clip_to, hyp_bounds, penalty, run_lbfgsb
 from .full import train_full
 from .outputs import map_outputs, one_blas_thread
-from .se import LOG_2PI, CholeskyError, check_hyp, check_xy, chol, log_std, se_kernel
+from .se import LOG_2PI, CholeskyError, check_hyp, check_xy, chol, log_std, se_kernel, tri_inv
 from .settings import GPTrainSettings, check_settings
 
 
@@ -41,15 +41,20 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
     Kuu = Kuu_k.copy()
     Kuu[np.diag_indices(Mu)] += jitter * sf2
     Kuf = se_kernel(Xu, X, ell, sf2)
+    # triangular inverses once, then every O(N Mu^2) step is a matrix product: numpy's
+    # products release the GIL (so the outputs' threads run in parallel) and run several times
+    # faster per flop than scipy's triangular solves, which hold it
     Luu = chol(Kuu)
-    V = solve_triangular(Luu, Kuf, lower=True, check_finite=False)
+    Li = tri_inv(Luu)
+    V = Li @ Kuf
     # diag(Kff - Q) >= 0 in exact arithmetic (jittered Kuu); clip round-off
     lam = np.maximum(sf2 - (V * V).sum(0), 0.0) + sn2
     ilam = 1.0 / lam
     Sp = (V * ilam) @ V.T
     Sp[np.diag_indices(Mu)] += 1.0
     Lb = chol(Sp)
-    B = solve_triangular(Lb, V * ilam, lower=True, check_finite=False)
+    Lbi = tri_inv(Lb)
+    B = Lbi @ (V * ilam)
     By = B @ y
     alpha = y * ilam - B.T @ By
     val = 0.5 * (float(np.sum(np.log(lam))) + 2.0 * float(np.sum(np.log(np.diag(Lb))))
@@ -60,11 +65,10 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
     # d nlml / d Kuf = R Wt and d nlml / d Kuu = -0.5 R Wt R^T, R = Kuu^-1 Kuf = Luu^-T V.
     # R Wt = Luu^-T H with H = V C^-1 - (V alpha) alpha^T - V diag(w), and
     # V C^-1 = V Lambda^-1 - V B^T B = Sigma'^-1 V Lambda^-1 = Lb^-T B.
-    H = (solve_triangular(Lb, B, lower=True, trans="T", check_finite=False)
-         - np.outer(V @ alpha, alpha) - V * w)
-    G_uf = solve_triangular(Luu, H, lower=True, trans="T", check_finite=False)
-    T = solve_triangular(Luu, H @ V.T, lower=True, trans="T", check_finite=False)
-    G_uu = -0.5 * solve_triangular(Luu, T.T, lower=True, trans="T", check_finite=False)
+    H = Lbi.T @ B - np.outer(V @ alpha, alpha) - V * w
+    G_uf = Li.T @ H
+    T = Li.T @ (H @ V.T)
+    G_uu = -0.5 * (Li.T @ T.T)
     G_uu = 0.5 * (G_uu + G_uu.T)
     A_uf = G_uf * Kuf
     A_uu = G_uu * Kuu_k

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf
+from scipy.linalg.lapack import dpotrf, dtrtri
 
 from ..util.validate import as_array
 
@@ -27,6 +27,14 @@ def chol(A: np.ndarray) -> np.ndarray:
     if info != 0:
         raise CholeskyError(f"Cholesky failed (info={info})")
     return L
+
+
+def tri_inv(L: np.ndarray) -> np.ndarray:
+    """Inverse of a lower-triangular L with a nonzero diagonal (a Cholesky factor)."""
+    Li, info = dtrtri(L, lower=1)
+    if info != 0:
+        raise CholeskyError(f"triangular inverse failed (info={info})")
+    return Li
 
 
 def sqdist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
