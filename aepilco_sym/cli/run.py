@@ -29,7 +29,7 @@ from .env import env_source
 RESUMABLE = ("trials", "stop_after_success")
 #: Options that are LearnerConfig fields of the same name (defaults: LearnerConfig's).
 SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "auto_fraction",
-            "trials", "seed",
+            "trials", "n_random", "seed",
             "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
             "n_centres", "backend", "c_objective", "gp_stop_window", "gp_stop_rtol",
             "constraints", "risk", "constraint_form", "penalty_weight")
@@ -71,6 +71,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      help="use Eq. 12's printed sign (alpha > 0 penalises entropy)")
     run.add_argument("--trials", type=int_at_least("--trials"), default=None,
                      help="controlled trials (default 10)")
+    run.add_argument("--random-rollouts", dest="n_random", type=int_at_least(
+                         "--random-rollouts"), default=None, metavar="K",
+                     help="rollouts with random actions before trial 1 (default 1)")
     run.add_argument("--seed", type=int_at_least("--seed", 0), help="default 0")
     run.add_argument("--stop-after-success", type=int_at_least("--stop-after-success", 0),
                      default=None, metavar="K",
@@ -132,7 +135,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def _option(setting: str) -> str:
     """The option name of a setting (--constraint is repeated into 'constraints')."""
-    return "constraint" if setting == "constraints" else setting.replace("_", "-")
+    named = {"constraints": "constraint", "n_random": "random-rollouts"}
+    return named.get(setting, setting.replace("_", "-"))
 
 
 def _given(a, name: str) -> bool:

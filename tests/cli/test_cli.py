@@ -189,3 +189,19 @@ def test_c_objective_in_the_loop_and_policy_codegen(tmp_path):
     assert abs(rc.J - rp.J) < 1e-8 * abs(rp.J)
     assert run_cli(["codegen", "policy", str(out_p), "--compile"]) == 0
     assert list((out_p / "codegen").glob("*.c"))
+
+
+def test_random_rollouts_option(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--random-rollouts", "2",
+                    "--out", str(out), "--no-plots"]) == 0
+    recs = folder.load_trials(out)
+    assert folder.read_run(out).config.n_random == 2
+    assert len(recs[0].rollouts) == 2 and recs[1].n_train == 2 * 40
+    capsys.readouterr()
+    assert run_cli(["run", "--resume", str(out), "--random-rollouts", "3"]) == 2
+    assert "not --random-rollouts" in capsys.readouterr().err
+    assert run_cli(["run", "cartpole", "--random-rollouts", "0", "--out",
+                    str(tmp_path / "x")]) == 2
+    assert "--random-rollouts must be >= 1, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
