@@ -17,7 +17,7 @@ from ..util.tracker import BestTracker
 from ..util.validate import as_array, integer
 from .curbs import clip_to, hyp_bounds, penalty, run_lbfgsb
 from .full import train_full
-from .outputs import map_outputs, one_blas_thread
+from .outputs import OutputThreads
 from .se import LOG_2PI, CholeskyError, check_hyp, check_xy, chol, log_std, se_kernel, tri_inv
 from .settings import GPTrainSettings, check_settings
 
@@ -158,7 +158,7 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
         val = 0.0
         gh = np.empty((E, D + 2))
         gU = np.zeros((Mu, D))
-        terms = map_outputs(lambda a: _fitc_core(h[:, a], U, X, Y[:, a], s.fitc_jitter), E)
+        terms = threads.map(lambda a: _fitc_core(h[:, a], U, X, Y[:, a], s.fitc_jitter))
         for a, (v, g, gu) in enumerate(terms):  # summed in output order: any thread count
             pv, pg = penalty(h[:, a], lsx, s)
             val += v + pv
@@ -174,7 +174,8 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
             raise ValueError(f"output {a}: FITC Cholesky failed at the start "
                              f"hyp[:, {a}]={hyp[:, a].tolist()} ({exc})") from None
     tracker = BestTracker(f, failures=(CholeskyError,))
-    with one_blas_thread():
+    threads = OutputThreads(E)  # one pool for every evaluation of this training
+    with threads:
         tracker(z0)
         if tracker.best_x is None:
             raise ValueError(f"non-finite FITC objective at the start hyp={hyp.tolist()}")

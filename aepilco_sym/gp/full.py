@@ -17,7 +17,7 @@ from scipy.linalg.lapack import dpotri
 from ..util.tracker import BestTracker
 from ..util.validate import as_array
 from .curbs import clip_to, default_hyp, hyp_bounds, penalty, run_lbfgsb
-from .outputs import map_outputs, one_blas_thread
+from .outputs import OutputThreads
 from .se import LOG_2PI, CholeskyError, check_hyp, check_xy, chol, log_std, se_kernel
 from .settings import GPTrainSettings, check_settings
 
@@ -117,8 +117,8 @@ def train_full(X, Y, hyp0=None, settings: GPTrainSettings | None = None, rng=Non
             run_lbfgsb(tracker, xr, bounds, s.max_iter, s.progress())
         return tracker.best_x, len(tracker.history)
 
-    with one_blas_thread():
-        fits = map_outputs(one_output, E)  # the outputs are independent GPs
+    with OutputThreads(E) as threads:
+        fits = threads.map(one_output)  # the outputs are independent GPs
     if stats is not None:
         stats["evals"] = stats.get("evals", 0) + sum(n for _, n in fits)
     return np.column_stack([h for h, _ in fits])
