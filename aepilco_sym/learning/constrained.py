@@ -45,6 +45,7 @@ import numpy as np
 
 from ..util.tracker import BestTracker
 from .bfgs import PRESETS, bfgs_wolfe
+from .stall import Stall as ProgressRule
 
 #: lower bound IPOPT is given for every scaled margin: its constraint tolerance (1e-4 by
 #: default) then cannot leave a margin below 0 at a point it calls converged
@@ -230,23 +231,19 @@ class FeasibleBest:
         return self.g_min >= 0
 
 
-class Stall:
-    """IPOPT's progress rule: true once IPOPT's own iterates include a feasible one and the
-    lowest feasible J among them improved by less than ``tol`` (relative) over the last
-    ``window`` iterates. The start points do not count: a feasible previous policy must not
-    end IPOPT before it has reached the bounds itself."""
+class Stall(ProgressRule):
+    """IPOPT's progress rule (stall.Stall on IPOPT's own iterates, an infeasible or
+    non-finite one counting as J = inf): true once they include a feasible one and the lowest
+    feasible J among them improved by less than ``tol`` (relative) over the last ``window``
+    iterates. The start points do not count: a feasible previous policy must not end IPOPT
+    before it has reached the bounds itself."""
 
     def __init__(self, window: int = STALL_WINDOW, tol: float = STALL_TOL):
-        self.window, self.tol = window, tol
-        self.best: list[float] = []  # lowest feasible J of the iterates so far, per iterate
+        super().__init__(window, tol)
 
     def __call__(self, J: float, g_min: float) -> bool:
-        prev = self.best[-1] if self.best else math.inf
-        self.best.append(min(prev, J) if g_min >= 0 and math.isfinite(J) else prev)
-        if len(self.best) <= self.window:
-            return False
-        before = self.best[-1 - self.window]
-        return math.isfinite(before) and before - self.best[-1] < self.tol * abs(before)
+        counted = J if g_min >= 0 and math.isfinite(J) else math.inf
+        return super().__call__(len(self.best), counted)
 
 
 @dataclass

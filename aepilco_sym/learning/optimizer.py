@@ -29,6 +29,7 @@ from ..util.tracker import BestTracker
 from ..util.validate import integer
 from .bfgs import PRESETS, bfgs_wolfe
 from .constrained import ipopt_constrained
+from .stall import Stall
 
 METHODS = ("lbfgsb", "bfgs-wp", "bfgs-wp-orig", "ipopt")
 
@@ -52,22 +53,6 @@ class OptimResult:
     feasible: bool | None = None
     min_margin: float | None = None
     restored: bool | None = None
-
-
-class Stall:
-    """Progress rule: stop once the best J of the last ``window`` line searches is less than
-    ``rel_tol`` (relative) below the best J before them."""
-
-    def __init__(self, window: int, rel_tol: float):
-        self.window, self.rel_tol = integer(window, "stall window"), float(rel_tol)
-        self.best: list[float] = []  # best J after each line search
-
-    def __call__(self, it: int, f: float) -> bool:
-        self.best.append(min(f, self.best[-1]) if self.best else f)
-        if len(self.best) <= self.window:
-            return False
-        before, now = self.best[-self.window - 1], self.best[-1]
-        return before - now < self.rel_tol * abs(before)
 
 
 def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int = 150,
