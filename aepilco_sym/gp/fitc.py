@@ -27,8 +27,9 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
 
     C = Q + Lambda, Q = Kfu Kuu^-1 Kuf, Lambda = diag(Kff - Q) + sn^2 I. With Luu = chol(Kuu),
     V = Luu^-1 Kuf, Sigma' = I + V Lambda^-1 V^T = Lb Lb^T (so Sigma = Luu Sigma' Luu^T),
-    log|C| = sum log Lambda + 2 sum log diag Lb and C^-1 = Lambda^-1 - B^T B, B = Lb^-1 V
-    Lambda^-1. Cost O(N Mu^2). Raises CholeskyError.
+    log|C| = sum log Lambda + 2 sum log diag Lb and C^-1 = Lambda^-1 - Vl^T Sigma'^-1 Vl,
+    Vl = V Lambda^-1. Cost O(N Mu^2): four N x Mu x Mu products and one symmetric rank-N
+    update. Raises CholeskyError.
     """
     N, D = X.shape
     Mu = Xu.shape[0]
@@ -50,22 +51,24 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
     # diag(Kff - Q) >= 0 in exact arithmetic (jittered Kuu); clip round-off
     lam = np.maximum(sf2 - (V * V).sum(0), 0.0) + sn2
     ilam = 1.0 / lam
-    Sp = (V * ilam) @ V.T
+    S = V * np.sqrt(ilam)
+    Sp = S @ S.T  # numpy computes a product with its own transpose as a symmetric rank-k update
     Sp[np.diag_indices(Mu)] += 1.0
     Lb = chol(Sp)
     Lbi = tri_inv(Lb)
-    B = Lbi @ (V * ilam)
-    By = B @ y
-    alpha = y * ilam - B.T @ By
+    Spi = Lbi.T @ Lbi  # Sigma'^-1, O(Mu^3): one O(N Mu^2) product with it replaces two with Lbi
+    Vl = V * ilam
+    PVl = Spi @ Vl  # Sigma'^-1 V Lambda^-1
+    alpha = y * ilam - Vl.T @ (Spi @ (Vl @ y))
     val = 0.5 * (float(np.sum(np.log(lam))) + 2.0 * float(np.sum(np.log(np.diag(Lb))))
                  + float(y @ alpha) + N * LOG_2PI)
-    # W = C^-1 - alpha alpha^T; w = diag(W)
-    w = ilam - (B * B).sum(0) - alpha**2
+    # W = C^-1 - alpha alpha^T; w = diag(W), diag(B^T B) = diag(Vl^T Sigma'^-1 Vl)
+    w = ilam - (Vl * PVl).sum(0) - alpha**2
     # d nlml = 0.5 tr(Wt dQ) + 0.5 w.dKff_diag + 0.5 sum(w) dsn2 with Wt = W - diag(w), so
     # d nlml / d Kuf = R Wt and d nlml / d Kuu = -0.5 R Wt R^T, R = Kuu^-1 Kuf = Luu^-T V.
     # R Wt = Luu^-T H with H = V C^-1 - (V alpha) alpha^T - V diag(w), and
-    # V C^-1 = V Lambda^-1 - V B^T B = Sigma'^-1 V Lambda^-1 = Lb^-T B.
-    H = Lbi.T @ B - np.outer(V @ alpha, alpha) - V * w
+    # V C^-1 = V Lambda^-1 - V B^T B = Sigma'^-1 V Lambda^-1.
+    H = PVl - np.outer(V @ alpha, alpha) - V * w
     G_uf = Li.T @ H
     T = Li.T @ (H @ V.T)
     G_uu = -0.5 * (Li.T @ T.T)
