@@ -108,6 +108,10 @@ def test_search_end_classifies_the_solvers_words():
     assert report.search_end("Maximum_Iterations_Exceeded") == "iteration limit"  # IPOPT
     assert report.search_end("Solve_Succeeded") == "converged"
     assert report.search_end("random") == "other"
+    assert report.search_end("iteration limit") == "iteration limit"  # learning/bfgs.py
+    assert report.search_end("stalled") == "converged"
+    assert report.search_end("line search failed twice") == "line search failed"
+    assert report.search_end("zero or non-finite gradient") == "other"
 
 
 def test_decaying_alpha_with_the_papers_omegas_is_pilco():

@@ -106,8 +106,10 @@ def markdown(t: dict, rows: list[RunRow], figs: list[str], variant: str, rel: st
                          f"{num(r['explore'], '.2f')} | {num(r['sum_pred_cost'], '.1f')} |")
     lines += ["", "### How the policy searches ended", "",
               "Share of all controlled trials of complete runs. 'line search failed' is "
-              "L-BFGS-B's ABNORMAL_TERMINATION_IN_LNSRCH: no step along its direction lowered "
-              "J as the gradient predicted (a rough or non-finite J; paper_repro/NOTES.md). "
+              "L-BFGS-B's ABNORMAL_TERMINATION_IN_LNSRCH or two failed line searches in a row "
+              "of the BFGS searches: no step along the direction lowered J as the gradient "
+              "predicted (a rough or non-finite J, or a sharp local minimum; "
+              "paper_repro/NOTES.md); 'converged' includes the progress rule's stop. "
               "'non-finite probe': searches with at least one evaluation where J or its "
               "gradient was not finite ('-': runs saved before that was recorded).",
               "", "| system | method | " + " | ".join(SEARCH_ENDS)

@@ -111,18 +111,22 @@ def _final_eval(run: Path, last: int) -> float | None:
     return float(ev["success_rate"]) if ev.get("trial") == last else None
 
 
-#: How one policy search ended, from the solver's status text (L-BFGS-B's words; IPOPT's).
+#: How one policy search ended, from the solver's status text (L-BFGS-B's words, IPOPT's, and
+#: the BFGS searches' of learning/bfgs.py: "iteration limit", "stalled" (the progress rule,
+#: counted as converged), "line search failed twice").
 SEARCH_ENDS = ("iteration limit", "converged", "line search failed", "other")
 
 
 def search_end(status: str) -> str:
     """Classify an optimiser status into one of SEARCH_ENDS."""
     s = status.upper()
-    if "ITERATIONS REACHED" in s or "MAXIMUM_ITERATIONS" in s:
+    if "ITERATIONS REACHED" in s or "MAXIMUM_ITERATIONS" in s or s == "ITERATION LIMIT":
         return "iteration limit"
-    if s.startswith("CONVERGENCE") or "SOLVE_SUCCEEDED" in s or "ACCEPTABLE" in s:
+    if s.startswith("CONVERGENCE") or "SOLVE_SUCCEEDED" in s or "ACCEPTABLE" in s \
+            or s == "STALLED":
         return "converged"
-    if s.startswith("ABNORMAL") or "RESTORATION" in s or "ERROR_IN_STEP" in s:
+    if s.startswith("ABNORMAL") or "RESTORATION" in s or "ERROR_IN_STEP" in s \
+            or s.startswith("LINE SEARCH FAILED"):
         return "line search failed"
     return "other"
 
