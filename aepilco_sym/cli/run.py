@@ -32,7 +32,7 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "trials", "n_random", "seed",
             "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
             "n_centres", "backend", "c_objective", "gp_stop_window", "gp_stop_rtol",
-            "constraints", "risk", "constraint_form", "penalty_weight")
+            "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -67,7 +67,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "of its expected cost (default 0.1)")
     run.add_argument("--alpha-decay", type=finite("--alpha-decay"), default=None,
                      metavar="OMEGA", help="alpha_t = alpha_0 exp(-OMEGA t) (paper Eq. 20)")
-    run.add_argument("--literal-sign", action="store_true",
+    run.add_argument("--literal-sign", action="store_true", default=None,
                      help="use Eq. 12's printed sign (alpha > 0 penalises entropy)")
     run.add_argument("--trials", type=int_at_least("--trials"), default=None,
                      help="controlled trials (default 10)")
@@ -91,6 +91,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "--stall-tol (relative)")
     run.add_argument("--stall-tol", type=finite("--stall-tol"), metavar="TOL",
                      help="default 1e-3")
+    run.add_argument("--no-fresh-start", dest="fresh_start", action="store_false",
+                     default=None,
+                     help="keep a search that lowered J not at all (default: search again "
+                     "from a fresh draw of the initial policy and keep the lower J)")
     run.add_argument("--gp-stop-window", type=int_at_least("--gp-stop-window"), metavar="W",
                      help="GP training: end a fit once W L-BFGS-B iterations lowered its "
                      "objective by less than --gp-stop-rtol (relative); default: run every "
@@ -102,7 +106,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--backend", choices=RUNTIME_BACKENDS,
                      help="where the N-sized moment-matching work runs (auto: compiled C "
                      "if a compiler is on PATH, else the pure CasADi graph)")
-    run.add_argument("--c-objective", action="store_true",
+    run.add_argument("--c-objective", action="store_true", default=None,
                      help="optimise with the code-generated C objective (compiled once per "
                      "shape); same numbers")
     run.add_argument("--constraint", dest="constraints", type=constraint_spec,
@@ -135,14 +139,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def _option(setting: str) -> str:
     """The option name of a setting (--constraint is repeated into 'constraints')."""
-    named = {"constraints": "constraint", "n_random": "random-rollouts"}
+    named = {"constraints": "constraint", "n_random": "random-rollouts",
+             "fresh_start": "no-fresh-start"}
     return named.get(setting, setting.replace("_", "-"))
 
 
 def _given(a, name: str) -> bool:
-    """Whether option ``name`` was given (defaults are None, flags False; 0 counts)."""
-    v = getattr(a, name)
-    return v is not None and v is not False
+    """Whether option ``name`` was given (every setting's default is None; 0 and False
+    count)."""
+    return getattr(a, name) is not None
 
 
 def _new_run(a, ap):

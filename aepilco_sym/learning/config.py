@@ -89,6 +89,12 @@ class LearnerConfig:
     ``stall_tol`` (relative); None = always use the whole budget."""
     stall_tol: float = 1e-3
     """Relative decrease of J over ``stall_window`` line searches that counts as progress."""
+    fresh_start: bool = True
+    """When a trial's search lowers J not at all (relative 1e-9: the warm start sits where the
+    predicted cost is flat, e.g. every step's cost saturated at 1), search again from a fresh
+    draw of the initial policy (random numbers default_rng([seed, k, 1])) and keep the lower
+    J. Not for IPOPT, whose J may rise to reach the bounds. Runs whose searches always make
+    progress are unchanged."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None

@@ -9,6 +9,9 @@ distribution (plant.simulator), or any other, such as a Gymnasium environment
 numbers from its own generator, ``default_rng([seed, trial])``, so a run resumed from saved
 records gives the same numbers as an uninterrupted one.
 
+A search that lowers J not at all (its warm start where the predicted cost is flat) is
+followed by one from a fresh draw of the initial policy (LearnerConfig.fresh_start).
+
 With chance constraints (LearnerConfig.constraints, or the system's own) every policy search
 keeps the predicted states within their bounds (IPOPT: as constraints; the BFGS searches: as
 the penalty rho P), and every record holds the predicted margins of the policy kept and the
@@ -21,6 +24,7 @@ import logging
 import math
 import time
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -62,6 +66,33 @@ def _checked(roll, p: Problem, H: int) -> Rollout:
 
 def _nan_vec(n: int) -> np.ndarray:
     return np.full(n, np.nan)
+
+
+#: a search that lowers J by less than this (relative) made no progress (_search)
+NO_PROGRESS = 1e-9
+
+
+def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, cb):
+    """Trial k's policy search from theta0. When it lowers J not at all and
+    ``config.fresh_start`` is on (not for IPOPT), a second search starts from a fresh draw of
+    the initial policy (default_rng([seed, k, 1])); the lower J is kept. The result's J0
+    stays the warm start's; evaluations and iterations are those of both searches."""
+    kw = {"method": config.optimizer, "max_iter": config.max_iter, "stall": config.stall(),
+          "callback": cb}
+    res = optimize_policy(obj, theta0, **kw)
+    if not config.fresh_start or config.optimizer == "ipopt" \
+            or res.J < res.J0 - NO_PROGRESS * abs(res.J0):
+        return res
+    fresh = obj.policy.initial_params(p, np.random.default_rng([config.seed, k, 1]))
+    again = optimize_policy(obj, fresh, **kw)
+    log.info("trial %d: the warm start made no progress (J %.6g); fresh start: J %.6g",
+             k, res.J, again.J)
+    kept, note = (again, "fresh start kept") if again.J < res.J else (res, "fresh start "
+                                                                      f"not lower: {again.J:.6g}")
+    return replace(kept, J0=res.J0, status=f"{kept.status} ({note}; the warm start made no "
+                   "progress)", n_iter=res.n_iter + again.n_iter,
+                   n_eval=res.n_eval + again.n_eval, n_failed=res.n_failed + again.n_failed,
+                   history=res.history + again.history)
 
 
 def _constraint_fields(parts: dict, res) -> dict:
@@ -151,8 +182,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         if config.c_objective:
             obj = CompiledObjective(obj)
         cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
-        res = optimize_policy(obj, theta0, method=config.optimizer, max_iter=config.max_iter,
-                              stall=config.stall(), callback=cb)
+        res = _search(obj, theta0, config, p, k, cb)
         t_opt = time.perf_counter() - t
         theta = res.theta
         parts = obj.breakdown(theta)

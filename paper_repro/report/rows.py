@@ -120,10 +120,10 @@ SEARCH_ENDS = ("iteration limit", "converged", "line search failed", "other")
 def search_end(status: str) -> str:
     """Classify an optimiser status into one of SEARCH_ENDS."""
     s = status.upper()
-    if "ITERATIONS REACHED" in s or "MAXIMUM_ITERATIONS" in s or s == "ITERATION LIMIT":
+    if "ITERATIONS REACHED" in s or "MAXIMUM_ITERATIONS" in s or s.startswith("ITERATION LIMIT"):
         return "iteration limit"
     if s.startswith("CONVERGENCE") or "SOLVE_SUCCEEDED" in s or "ACCEPTABLE" in s \
-            or s == "STALLED":
+            or s.startswith("STALLED"):
         return "converged"
     if s.startswith("ABNORMAL") or "RESTORATION" in s or "ERROR_IN_STEP" in s \
             or s.startswith("LINE SEARCH FAILED"):

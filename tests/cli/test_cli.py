@@ -194,13 +194,16 @@ def test_c_objective_in_the_loop_and_policy_codegen(tmp_path):
 def test_random_rollouts_option(tmp_path, capsys):
     out = tmp_path / "run"
     assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--random-rollouts", "2",
-                    "--out", str(out), "--no-plots"]) == 0
+                    "--no-fresh-start", "--out", str(out), "--no-plots"]) == 0
     recs = folder.load_trials(out)
     assert folder.read_run(out).config.n_random == 2
+    assert folder.read_run(out).config.fresh_start is False
     assert len(recs[0].rollouts) == 2 and recs[1].n_train == 2 * 40
     capsys.readouterr()
     assert run_cli(["run", "--resume", str(out), "--random-rollouts", "3"]) == 2
     assert "not --random-rollouts" in capsys.readouterr().err
+    assert run_cli(["run", "--resume", str(out), "--no-fresh-start"]) == 2
+    assert "not --no-fresh-start" in capsys.readouterr().err
     assert run_cli(["run", "cartpole", "--random-rollouts", "0", "--out",
                     str(tmp_path / "x")]) == 2
     assert "--random-rollouts must be >= 1, got 0" in capsys.readouterr().err

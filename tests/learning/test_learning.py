@@ -187,3 +187,40 @@ def test_a_problem_without_an_ode_needs_a_rollout_source():
 
     rec = next(learn(no_ode, LearnerConfig(), collect=collect))
     assert rec.rollouts == rolls
+
+
+class _FlatFarAway:
+    """J = -exp(-|theta|^2): exactly flat (J = 0, gradient 0) far from the origin, as a
+    policy whose every predicted step costs 1; a fresh draw near 0 sees the valley."""
+
+    def __init__(self):
+        self.policy = R(initial_params=lambda p, rng: 0.1 * rng.standard_normal(3))
+        self.calls = 0
+
+    def value_and_grad(self, x):
+        self.calls += 1
+        e = math.exp(-float(x @ x))
+        return -e, 2 * e * x
+
+
+def test_a_search_without_progress_starts_again_from_a_fresh_policy():
+    from aepilco_sym.learning.loop import _search
+    far = np.full(3, 30.0)
+    obj = _FlatFarAway()
+    res = _search(obj, far, LearnerConfig(max_iter=20), CARTPOLE, 4, None)
+    assert res.J0 == 0.0 and res.J < -0.99  # the fresh start's search reached the valley
+    assert "fresh start kept" in res.status and "no progress" in res.status
+    assert res.n_eval == len(res.history) == obj.calls
+    again = _search(_FlatFarAway(), far, LearnerConfig(max_iter=20), CARTPOLE, 4, None)
+    assert np.array_equal(again.theta, res.theta)  # seeded by (seed, trial)
+    off = _search(_FlatFarAway(), far, LearnerConfig(max_iter=20, fresh_start=False),
+                  CARTPOLE, 4, None)
+    assert off.J == off.J0 == 0.0 and "fresh" not in off.status
+
+
+def test_a_search_that_makes_progress_is_not_repeated():
+    from aepilco_sym.learning.loop import _search
+    obj = _FlatFarAway()
+    res = _search(obj, np.full(3, 0.5), LearnerConfig(max_iter=20), CARTPOLE, 1, None)
+    assert res.J < res.J0 and "fresh" not in res.status
+    assert obj.calls == res.n_eval  # one search only
