@@ -170,17 +170,17 @@ def train_fitc(X, Y, n_inducing: int, hyp0=None, Xu0=None,
         return val, np.concatenate([gh.ravel(), gU.ravel()])
 
     z0 = pack(hyp, Xu)
-    for a in range(E):
-        try:
-            _fitc_core(hyp[:, a], Xu, X, Y[:, a], s.fitc_jitter)
-        except CholeskyError as exc:
-            raise ValueError(f"output {a}: FITC Cholesky failed at the start "
-                             f"hyp[:, {a}]={hyp[:, a].tolist()} ({exc})") from None
     tracker = BestTracker(f, failures=(CholeskyError,))
     threads = OutputThreads(E)  # one pool for every evaluation of this training
     with threads:
         tracker(z0)
-        if tracker.best_x is None:
+        if tracker.best_x is None:  # name the output that fails, if one does
+            for a in range(E):
+                try:
+                    _fitc_core(hyp[:, a], Xu, X, Y[:, a], s.fitc_jitter)
+                except CholeskyError as exc:
+                    raise ValueError(f"output {a}: FITC Cholesky failed at the start "
+                                     f"hyp[:, {a}]={hyp[:, a].tolist()} ({exc})") from None
             raise ValueError(f"non-finite FITC objective at the start hyp={hyp.tolist()}")
         run_lbfgsb(tracker, z0, bounds, s.max_iter, s.progress())
     if stats is not None:

@@ -533,3 +533,14 @@ def test_training_gives_the_same_numbers_on_one_and_on_several_threads(n_inducin
         assert np.array_equal(gp.hyp, fits[0].hyp) and np.array_equal(gp.X, fits[0].X)
         assert np.array_equal(gp.beta, fits[0].beta)
         assert gp.train_evals == fits[0].train_evals
+
+
+def test_train_fitc_names_the_output_that_fails_at_the_start():
+    rng = np.random.default_rng(3)
+    X = rng.standard_normal((40, 2))
+    Y = np.column_stack([np.sin(X[:, 0]), np.cos(X[:, 1])])
+    Xu = np.repeat(X[:1], 10, axis=0)  # ten copies of one point: Kuu singular
+    hyp = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [-2.0, -2.0]])
+    s = GPTrainSettings(max_iter=5, fitc_jitter=0.0)
+    with pytest.raises(ValueError, match="output 0: FITC Cholesky failed at the start"):
+        train_fitc(X, Y, 10, hyp0=hyp, Xu0=Xu, settings=s)
