@@ -506,10 +506,11 @@ def test_fit_gp_counts_every_objective_evaluation(monkeypatch, n_inducing):
 
         monkeypatch.setattr(mod, name, counted)
     gp = fit_gp(X, Y, n_inducing=n_inducing, settings=GPTrainSettings(max_iter=8))
-    # each output's start is checked once outside the count; a FITC evaluation calls the
-    # core once per output (its initial hyperparameters: a full-GP fit on a subset)
+    # a full GP checks each output's start once outside the count (FITC only when its first
+    # evaluation fails); a FITC evaluation calls the core once per output (its initial
+    # hyperparameters: a full-GP fit on a subset)
     full_evals = calls["_nlml_full_core"] - E
-    fitc_evals = 0 if n_inducing is None else (calls["_fitc_core"] - E) / E
+    fitc_evals = 0 if n_inducing is None else calls["_fitc_core"] / E
     assert full_evals > 0 and (n_inducing is None or fitc_evals > 0)
     assert gp.train_evals == full_evals + fitc_evals
 
