@@ -198,3 +198,27 @@ def test_seed_list_runs_exactly_those_seeds(monkeypatch, capsys):
     with pytest.raises(SystemExit):
         run.main(["--seed-list", "-1"])
     assert "--seed-list takes seeds >= 0, got -1" in capsys.readouterr().err
+
+
+def _row(system, seed, trials_to_success, budget=20, method="pilco", complete=True):
+    from paper_repro.report.rows import RunRow
+    return RunRow(system=system, method=method, seed=seed, alpha=0.0, alpha_decay=None,
+                  literal_sign=False, budget=budget, trials_done=budget, complete=complete,
+                  stopped_early=False, trials_to_success=trials_to_success,
+                  stayed_solved=True, distance=None, time_total=0.0, time_per_trial=None,
+                  tail_cost=(), conv_pred=None, conv_real=None, alpha_per_trial=(),
+                  spread=(), sum_logdet=(), sum_pred_cost=(), search_end=(),
+                  search_evals=(), search_failed=())
+
+
+def test_the_budget_comparison_pairs_seeds_and_counts_failures_as_budget_plus_one():
+    from paper_repro.report.variants import compare
+    ref = [_row("double_pendulum", s, t) for s, t in enumerate([8, 11, None, 6])]
+    ref.append(_row("double_pendulum", 9, 5, complete=False))  # unfinished: not compared
+    paper = [_row("double_pendulum", s, t) for s, t in enumerate([12, 15, 11, 16, 10])]
+    paper.append(_row("double_pendulum", 9, 3, method="aepilco-fixed"))
+    lines = compare({"reference": ref, "paper": paper})
+    row = next(ln for ln in lines if ln.startswith("| double_pendulum"))
+    # seeds 0-3: 150 needed fewer on 3, more on one (its failure counts as 21 > 11)
+    assert row.startswith("| double_pendulum | 4 | 3 / 4 | 9.5 / 13.5 | 3 / 1 / 0 |")
+    assert compare({"reference": ref}) == []  # nothing to pair with

@@ -15,6 +15,7 @@ from .figures import figures
 from .markdown import HEADER, markdown
 from .rows import RunRow, collect
 from .stats import tables
+from .variants import compare
 
 RESULTS = Path(__file__).parent.parent / "results"
 MARKDOWN = Path(__file__).parent.parent.parent / "REPRODUCTION.md"
@@ -28,20 +29,22 @@ def main(argv=None) -> int:
     ap.add_argument("--results", type=Path, default=RESULTS)
     ap.add_argument("--markdown", type=Path, default=MARKDOWN)
     a = ap.parse_args(argv)
-    sections = []
+    sections, by_variant = [], {}
     for variant in a.variant:
         rows = collect(a.runs / variant)
         if not rows:
             print(f"no finished trials under {a.runs / variant}; skipped")
             continue
+        by_variant[variant] = rows
         results = a.results / variant
         sections.append(write_variant(rows, variant, results, a.markdown))
     if not sections:
         ap.error(f"no finished trials under {a.runs} for {a.variant}")
+    sections += ["\n".join(compare(by_variant))] if compare(by_variant) else []
     notes = Path(__file__).parent.parent / "NOTES.md"  # hand-written status and findings
     extra = "\n" + notes.read_text() if notes.exists() else ""
     a.markdown.write_text(HEADER + extra + "\n" + "\n".join(sections))
-    print(f"{a.markdown} written ({len(sections)} variants)")
+    print(f"{a.markdown} written ({len(by_variant)} variants)")
     return 0
 
 
