@@ -204,15 +204,28 @@ def open_run(out: Path, problem: Problem, config: LearnerConfig,
              env_id: str | None = None) -> list[TrialRecord]:
     """Prepare ``out`` for this run (check_run, then create it and write config.json);
     return the trials already finished there, read before anything is written.
-    A process that goes on to run the trials calls this while holding ``run_lock(out)``."""
+    A process that goes on to run the trials calls this while holding ``run_lock(out)``.
+
+    config.json keeps the versions and commit the run was started with; a resume with other
+    ones adds them to ``resumed_with``. A finished run's config.json is left as it is."""
     out = Path(out)
     check_run(out, problem, config, env_id)
     done = load_trials(out) if out.is_dir() else []
     out.mkdir(parents=True, exist_ok=True)
+    now = {"versions": versions(), "git_commit": git_commit()}
     payload = {"problem": problem.name, "problem_source": problem_source(problem),
                "problem_settings": problem.settings(), "env": env_id,
-               "config": config.to_dict(),
-               "versions": versions(), "git_commit": git_commit()}
+               "config": config.to_dict(), **now}
+    old = json.loads((out / CONFIG).read_text()) if (out / CONFIG).exists() else None
+    if old is not None:
+        if done and config.finished(done) and old.get("config") == payload["config"]:
+            return done  # nothing left to run: its record stays as written
+        later = list(old.get("resumed_with", []))
+        if now not in later and now != {k: old.get(k) for k in now}:
+            later.append(now)
+        payload |= {"versions": old.get("versions"), "git_commit": old.get("git_commit")}
+        if later:
+            payload["resumed_with"] = later
     atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())
     return done
 

@@ -43,6 +43,23 @@ def test_run_folder_and_resume_matches_uninterrupted(tmp_path):
             assert x.J == y.J
 
 
+def test_config_keeps_the_commit_the_run_was_started_with(tmp_path):
+    out = tmp_path / "run"
+    runner.run_to_folder(CARTPOLE, LearnerConfig(trials=1, **FAST), out, plots=False)
+    cfg = json.loads((out / "config.json").read_text())
+    cfg["git_commit"] = "started-here"  # as if made with another commit
+    (out / "config.json").write_text(json.dumps(cfg))
+    before = (out / "config.json").read_bytes()
+    runner.run_to_folder(CARTPOLE, LearnerConfig(trials=1, **FAST), out, plots=False)
+    assert (out / "config.json").read_bytes() == before  # finished: left as it is
+    runner.run_to_folder(CARTPOLE, LearnerConfig(trials=2, **FAST), out, plots=False)
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["git_commit"] == "started-here" and cfg["config"]["trials"] == 2
+    assert cfg["resumed_with"] == [{"versions": folder.versions(),
+                                    "git_commit": folder.git_commit()}]
+    assert folder.read_run(out).git_commit == "started-here"
+
+
 def test_a_summary_only_folder_is_refused_with_a_clear_error(tmp_path):
     """A run kept as a repository keeps it (config.json, trials.jsonl, no .npz) can be
     reported on but not continued: a message says why, and nothing is written."""
