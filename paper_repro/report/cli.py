@@ -40,7 +40,9 @@ def main(argv=None) -> int:
         sections.append(write_variant(rows, variant, results, a.markdown))
     if not sections:
         ap.error(f"no finished trials under {a.runs} for {a.variant}")
-    sections += ["\n".join(compare(by_variant))] if compare(by_variant) else []
+    budgets = compare(by_variant)
+    if budgets:
+        sections.append("\n".join(budgets))
     notes = Path(__file__).parent.parent / "NOTES.md"  # hand-written status and findings
     extra = "\n" + notes.read_text() if notes.exists() else ""
     a.markdown.write_text(HEADER + extra + "\n" + "\n".join(sections))

@@ -30,6 +30,15 @@ def _censored(rows):
                      else r.budget + 1 for r in rows], float)
 
 
+def paired_trials(first, second) -> tuple[np.ndarray, np.ndarray, float]:
+    """Trials to success of two lists of runs paired by position (failures counted as the
+    budget + 1) and the paired Wilcoxon p (1 when every pair ties)."""
+    from scipy.stats import wilcoxon  # here, not at the top: scipy.stats is slow to import
+
+    a, b = _censored(first), _censored(second)
+    return a, b, 1.0 if np.all(a == b) else float(wilcoxon(a, b).pvalue)
+
+
 def _med_iqr(x: np.ndarray, budget: int, fmt: str = "g") -> str:
     if len(x) == 0:
         return "-"
@@ -51,8 +60,6 @@ def _share(xs: list[float]) -> str:
 
 def tables(rows: list[RunRow]) -> dict:
     """Table 7/6/8 analogs and paired tests, per system and method."""
-    from scipy.stats import wilcoxon  # here, not at the top: scipy.stats is slow to import
-
     out = {}
     for system, setup in SYSTEMS.items():
         srows = [r for r in rows if r.system == system]
@@ -98,10 +105,8 @@ def tables(rows: list[RunRow]) -> dict:
             seeds = sorted(set(base) & set(other))
             if len(seeds) < 2:
                 continue
-            a = _censored([base[s] for s in seeds])
-            b = _censored([other[s] for s in seeds])
+            a, b, p = paired_trials([base[s] for s in seeds], [other[s] for s in seeds])
             d = b - a  # method - PILCO: negative means the method needed fewer trials
-            p = 1.0 if np.all(d == 0) else float(wilcoxon(a, b).pvalue)
             tests[method] = {"pairs": len(seeds), "median_method_minus_pilco": float(np.median(d)),
                              "wilcoxon_p": p}
         out[system] = {"methods": per, "paired": tests, "paper_trials": setup.paper_trials,

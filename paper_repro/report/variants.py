@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .rows import RunRow
-from .stats import _censored
+from .stats import paired_trials
 
 #: the variants compared, (new, old)
 PAIR = ("reference", "paper")
@@ -16,8 +16,6 @@ def compare(rows: dict[str, list[RunRow]]) -> list[str]:
     """Markdown lines of the comparison; ``rows`` maps a variant to its rows. Per system with
     at least two seeds complete in both: solved, median trials (failures counted as the
     budget + 1), on how many seeds each needed fewer trials, and the paired Wilcoxon p."""
-    from scipy.stats import wilcoxon
-
     new, old = ({r.system: {} for r in rows.get(v, [])} for v in PAIR)
     for v, table in zip(PAIR, (new, old), strict=True):
         for r in rows.get(v, []):
@@ -28,10 +26,9 @@ def compare(rows: dict[str, list[RunRow]]) -> list[str]:
         seeds = sorted(set(new[system]) & set(old.get(system, {})))
         if len(seeds) < 2:
             continue
-        a = _censored([new[system][s] for s in seeds])
-        b = _censored([old[system][s] for s in seeds])
+        a, b, p = paired_trials([new[system][s] for s in seeds],
+                                [old[system][s] for s in seeds])
         d = a - b
-        p = 1.0 if np.all(d == 0) else float(wilcoxon(a, b).pvalue)
         solved = [sum(x[system][s].trials_to_success is not None for s in seeds)
                   for x in (new, old)]
         lines.append(f"| {system} | {len(seeds)} | {solved[0]} / {solved[1]} | "
