@@ -218,7 +218,8 @@ def open_run(out: Path, problem: Problem, config: LearnerConfig,
                "config": config.to_dict(), **now}
     old = json.loads((out / CONFIG).read_text()) if (out / CONFIG).exists() else None
     if old is not None:
-        if done and config.finished(done) and old.get("config") == payload["config"]:
+        same = old.get("config") == json.loads(json.dumps(payload["config"]))  # as stored
+        if done and config.finished(done) and same:
             return done  # nothing left to run: its record stays as written
         later = list(old.get("resumed_with", []))
         if now not in later and now != {k: old.get(k) for k in now}:

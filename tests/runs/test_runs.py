@@ -58,6 +58,14 @@ def test_config_keeps_the_commit_the_run_was_started_with(tmp_path):
     assert cfg["resumed_with"] == [{"versions": folder.versions(),
                                     "git_commit": folder.git_commit()}]
     assert folder.read_run(out).git_commit == "started-here"
+    cons = LearnerConfig(trials=1, constraints=(("x", -2.0, 2.0),), **FAST)  # tuples in JSON
+    runner.run_to_folder(CARTPOLE, cons, tmp_path / "c", plots=False, eval_starts=0)
+    cfg = json.loads((tmp_path / "c" / "config.json").read_text())
+    cfg["git_commit"] = "started-here"
+    (tmp_path / "c" / "config.json").write_text(json.dumps(cfg))
+    before = (tmp_path / "c" / "config.json").read_bytes()
+    runner.run_to_folder(CARTPOLE, cons, tmp_path / "c", plots=False, eval_starts=0)
+    assert (tmp_path / "c" / "config.json").read_bytes() == before
 
 
 def test_a_summary_only_folder_is_refused_with_a_clear_error(tmp_path):
