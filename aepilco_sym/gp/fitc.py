@@ -62,12 +62,12 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
     alpha = y * ilam - Vl.T @ (Spi @ (Vl @ y))
     val = 0.5 * (float(np.sum(np.log(lam))) + 2.0 * float(np.sum(np.log(np.diag(Lb))))
                  + float(y @ alpha) + N * LOG_2PI)
-    # W = C^-1 - alpha alpha^T; w = diag(W), diag(B^T B) = diag(Vl^T Sigma'^-1 Vl)
+    # W = C^-1 - alpha alpha^T; w = diag(W), with diag(C^-1) = 1/lam - diag(Vl^T Sigma'^-1 Vl)
     w = ilam - (Vl * PVl).sum(0) - alpha**2
     # d nlml = 0.5 tr(Wt dQ) + 0.5 w.dKff_diag + 0.5 sum(w) dsn2 with Wt = W - diag(w), so
     # d nlml / d Kuf = R Wt and d nlml / d Kuu = -0.5 R Wt R^T, R = Kuu^-1 Kuf = Luu^-T V.
     # R Wt = Luu^-T H with H = V C^-1 - (V alpha) alpha^T - V diag(w), and
-    # V C^-1 = V Lambda^-1 - V B^T B = Sigma'^-1 V Lambda^-1.
+    # V C^-1 = V Lambda^-1 - V Vl^T Sigma'^-1 Vl = Sigma'^-1 V Lambda^-1.
     H = PVl - np.outer(V @ alpha, alpha) - V * w
     G_uf = Li.T @ H
     T = Li.T @ (H @ V.T)
