@@ -81,7 +81,12 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: paper: the paper's line-search budgets; reference: the original package's 150;
 #: paper-gpstop: the paper's budgets with GP training's progress rule (GP_STOP), the
 #: speed issue's candidate, compared on paired seeds against `paper` before it is adopted.
-VARIANTS = ("paper", "reference", "paper-gpstop")
+#: reference-ramp: the reference's 150 reached over the first BUDGET_RAMP trials
+#: (LearnerConfig.budget_ramp), compared on paired seeds against both.
+VARIANTS = ("paper", "reference", "paper-gpstop", "reference-ramp")
+#: ours: trial 1 searches ceil(150 / 8) = 19 line searches (about the paper's 20 on the
+#: double pendulum), trial k 19 k, the whole 150 from trial 8 on
+BUDGET_RAMP = 8
 #: (window, relative tolerance) of GP training's progress rule in variant paper-gpstop
 #: (bench/results/gp-training: 10.8x faster warm FITC refits at N = 2400 on the pendubot).
 GP_STOP = (5, 1e-3)
@@ -128,7 +133,8 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                 quick: bool = False) -> LearnerConfig:
     """The LearnerConfig of one run of ``system`` (``method``: a METHODS name or a sweep
     name such as 'aepilco-fixed@0.1'). ``reference`` uses 150 line searches (the original
-    package's budget); ``quick`` shrinks everything for a minutes-long smoke run."""
+    package's budget), ``reference-ramp`` reaches it over the first BUDGET_RAMP trials;
+    ``quick`` shrinks everything for a minutes-long smoke run."""
     if system not in SYSTEMS:
         raise ValueError(f"unknown system {system!r}; known: {', '.join(SYSTEMS)}")
     base, alpha_given = parse_method(method)
@@ -140,7 +146,8 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     if alpha_given is not None:
         alpha = alpha_given
     decay = s.omega if schedule == "decay" else None
-    iters = REFERENCE_LINE_SEARCHES if variant == "reference" else s.line_searches
+    reference = variant.startswith("reference")
+    iters = REFERENCE_LINE_SEARCHES if reference else s.line_searches
     trials, centres = s.trials, s.n_centres
     if quick:  # ours: small enough for the test suite and a few-minute smoke run
         trials, centres, iters = 2, 10, 3
@@ -151,6 +158,7 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          alpha_decay=decay, literal_sign=literal, exploration=exploration,
                          trials=trials, seed=seed,
                          max_iter=iters,
+                         budget_ramp=BUDGET_RAMP if variant == "reference-ramp" else None,
                          n_centres=centres, fitc_max_iter=10 if quick else 100,
                          gp_max_iter=30 if quick else 300,
                          gp_stop_window=gp_stop[0], gp_stop_rtol=gp_stop[1],

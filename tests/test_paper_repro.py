@@ -19,6 +19,9 @@ def test_configs_follow_the_paper():
     d = make_config("cart_double_pendulum", "aepilco-decay-literal", 0)
     assert (d.alpha, d.alpha_decay, d.literal_sign, d.trials) == (0.1, 1000.0, True, 40)
     assert make_config("cartpole", "pilco", 0, variant="reference").max_iter == 150
+    assert make_config("cartpole", "pilco", 0, variant="reference").budget_ramp is None
+    ramp = make_config("double_pendulum", "pilco", 0, variant="reference-ramp")
+    assert [ramp.search_budget(k) for k in (1, 8)] == [19, 150]
     assert make_config("cartpole", "pilco", 0).method == "pilco"
     # the reference package's search with the paper's and the reference's budgets, by name
     assert make_config("cartpole", "pilco", 0).optimizer == "bfgs-wp"

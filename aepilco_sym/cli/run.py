@@ -30,8 +30,9 @@ RESUMABLE = ("trials", "stop_after_success")
 #: Options that are LearnerConfig fields of the same name (defaults: LearnerConfig's).
 SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "auto_fraction",
             "trials", "n_random", "seed",
-            "stop_after_success", "optimizer", "max_iter", "stall_window", "stall_tol", "policy",
-            "n_centres", "backend", "c_objective", "gp_stop_window", "gp_stop_rtol",
+            "stop_after_success", "optimizer", "max_iter", "budget_ramp", "stall_window",
+            "stall_tol", "policy", "n_centres", "backend", "c_objective", "gp_stop_window",
+            "gp_stop_rtol",
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
@@ -85,6 +86,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--max-iter", type=int_at_least("--max-iter"),
                      help="policy search budget per trial in line searches (default 150); "
                      "the cap with --stall-window")
+    run.add_argument("--budget-ramp", type=int_at_least("--budget-ramp"), metavar="K",
+                     help="grow the budget: trial k gets ceil(max_iter k / K) line searches "
+                     "until trial K (default: the whole budget from trial 1)")
     run.add_argument("--stall-window", type=int_at_least("--stall-window"), metavar="W",
                      help="bfgs-wp(-orig): end a search once W line searches lowered J by "
                      "less than "

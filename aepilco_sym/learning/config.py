@@ -84,6 +84,11 @@ class LearnerConfig:
     max_iter: int = 150
     """Policy search budget per trial in line searches (the reference: 150); with
     ``stall_window`` it is the cap."""
+    budget_ramp: int | None = None
+    """Grow the budget with the trials: trial k searches ceil(max_iter k / budget_ramp) line
+    searches until trial ``budget_ramp``, ``max_iter`` from then on (search_budget); None =
+    ``max_iter`` at every trial. The first models are poor, and a deep search on them can
+    settle the policy in a local minimum that later trials never leave."""
     stall_window: int | None = None
     """The BFGS searches only: end a search once this many line searches lowered J by less than
     ``stall_tol`` (relative); None = always use the whole budget."""
@@ -182,6 +187,8 @@ class LearnerConfig:
             if self.policy != "rbf":
                 raise ValueError(f"n_centres is a setting of the RBF policy, not of "
                                  f"{self.policy!r}")
+        if self.budget_ramp is not None:
+            integer(self.budget_ramp, "budget_ramp")
         if self.stall_window is not None:
             integer(self.stall_window, "stall_window")
             if not self.optimizer.startswith("bfgs-wp"):
@@ -218,6 +225,12 @@ class LearnerConfig:
         if self.c_objective:
             raise ValueError("c_objective: the generated C objective has no constraints")
         return problem.constraint_set(specs)
+
+    def search_budget(self, trial: int) -> int:
+        """Line searches of trial ``trial``'s policy search (1-based; budget_ramp)."""
+        if self.budget_ramp is None or trial >= self.budget_ramp:
+            return self.max_iter
+        return max(1, math.ceil(self.max_iter * trial / self.budget_ramp))
 
     def stall(self) -> tuple[int, float] | None:
         """The search's progress rule for optimize_policy, or None."""

@@ -77,7 +77,8 @@ def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, 
     ``config.fresh_start`` is on (not for IPOPT), a second search starts from a fresh draw of
     the initial policy (default_rng([seed, k, 1])); the lower J is kept. The result's J0
     stays the warm start's; evaluations and iterations are those of both searches."""
-    kw = {"method": config.optimizer, "max_iter": config.max_iter, "stall": config.stall(),
+    kw = {"method": config.optimizer, "max_iter": config.search_budget(k),
+          "stall": config.stall(),
           "callback": cb}
     res = optimize_policy(obj, theta0, **kw)
     if not config.fresh_start or config.optimizer == "ipopt" \

@@ -224,3 +224,28 @@ def test_a_search_that_makes_progress_is_not_repeated():
     res = _search(obj, np.full(3, 0.5), LearnerConfig(max_iter=20), CARTPOLE, 1, None)
     assert res.J < res.J0 and "fresh" not in res.status
     assert obj.calls == res.n_eval  # one search only
+
+
+class _Rosenbrock:
+    """A valley that a few line searches do not finish: every search uses its whole budget."""
+
+    def value_and_grad(self, x):
+        a, b = x[1:] - x[:-1] ** 2, 1 - x[:-1]
+        g = np.zeros_like(x)
+        g[:-1] = -400 * x[:-1] * a - 2 * b
+        g[1:] += 200 * a
+        return float(100 * a @ a + b @ b), g
+
+
+def test_the_budget_ramp_grows_the_search_with_the_trials():
+    from aepilco_sym.learning.loop import _search
+    cfg = LearnerConfig(max_iter=150, budget_ramp=8)
+    assert [cfg.search_budget(k) for k in (1, 2, 7, 8, 20)] == [19, 38, 132, 150, 150]
+    assert LearnerConfig().search_budget(1) == 150  # no ramp: the whole budget at once
+    for bad in (0, 2.5):
+        with pytest.raises(ValueError, match="budget_ramp"):
+            LearnerConfig(budget_ramp=bad)
+    cfg = LearnerConfig(max_iter=40, budget_ramp=4)
+    x0 = np.full(6, -1.5)
+    used = [_search(_Rosenbrock(), x0, cfg, CARTPOLE, k, None).n_iter for k in (1, 3, 4, 9)]
+    assert used == [10, 30, 40, 40]
