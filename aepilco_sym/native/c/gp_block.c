@@ -21,9 +21,12 @@
    Threads: the P output pairs are independent N x N sweeps. With c/gp_pool.c appended (and
    GP_BLOCK_THREADS defined, -pthread) they run on NAME_set_threads(n) threads: the caller and
    a pool of workers that a forked child rebuilds (OpenMP's pool hangs a child forked after it
-   ran). Without it the block is serial and needs only libc and libm. Each pair writes its results and its share of the shared
-   adjoints into its own buffer (pair_t), and the shares are summed in pair order afterwards,
-   so the numbers do not depend on the thread count.
+   ran). Without it the block is serial and needs only libc and libm. Each pair writes its
+   results and its share of the shared adjoints into its own buffer (pair_t), and the shares
+   are summed in pair order afterwards, so the numbers do not depend on the thread count.
+
+   Speed: each sweep takes JB columns per pass over the rows, and its exponentials are an
+   inlined polynomial (exp_, within 1 ulp), not calls to the vector library.
 
    Sizes and the exported name are macros that aepilco_sym prepends (native/gp_block.py):
    N_ points, D_ input dimension, E_ outputs, LAT_ (1: latent GP, iK is an input; 0: the
@@ -37,6 +40,7 @@
 #define NAME gp_block_standalone
 #endif
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 #define casadi_real double
 #define casadi_int long long int
@@ -123,43 +127,107 @@ static void rowdot_half(const double* restrict A, const double* restrict Z,
     for (casadi_int i = 0; i < N_; ++i) r[i] += 0.5 * A[i + d * N_] * Z[i + d * N_];
 }
 
-/* ---- the N x N kernel, forward: s = wa^T Q wb, t = sum(W * Q); sym: i <= j only ---- */
+/* exp for the N x N sweeps, inlined: a call to the vector library's exp clobbers every
+   vector register, so the sweeps' accumulators were spilled and reloaded around each call.
+   exp(x) = 2^n p(r), n = rint(x / ln 2), r = x - n ln 2 (two fma steps, |r| <= ln2 / 2),
+   p the degree-13 Taylor polynomial (truncation 4e-18); within 1 ulp of libm's exp. Inputs
+   are clamped to [-708, 709]: below, the result is < 4e-308 instead of a denormal or 0. */
+static inline double exp_(double x) {
+  x = fmin(fmax(x, -708.0), 709.0);
+  const double n = __builtin_rint(x * 1.4426950408889634074);
+  double r = fma(-n, 6.93147180369123816490e-01, x);  /* ln 2 = hi + lo, n hi exact */
+  r = fma(-n, 1.90821492927058770002e-10, r);
+  double p = 1.0 / 6227020800.0;
+  static const double c[13] = {1.0 / 479001600.0, 1.0 / 39916800.0, 1.0 / 3628800.0,
+                               1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0,
+                               1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0};
+#pragma GCC unroll 16
+  for (int k = 0; k < 13; ++k) p = fma(p, r, c[k]);
+  uint64_t bits;
+  memcpy(&bits, &p, sizeof bits);
+  bits += (uint64_t)(int64_t)n << 52;  /* times 2^n: n within the exponent's range after the
+                                          clamp (unsigned: wraps as two's complement) */
+  memcpy(&p, &bits, sizeof p);
+  return p;
+}
+
+/* ---- the N x N kernel, forward: s = wa^T Q wb, t = sum(W * Q); sym: i <= j only.
+   Like the reverse below, JB columns share each pass over the rows. ---- */
+#define JB 4
+/* rows [i0, i1) of column j: cs += wa . Q_:j, ct += W_j . Q_:j */
+static void fwd_rows(const double* restrict A, const double* restrict u,
+                     const double* restrict wa, const double* restrict Wj,
+                     const double* restrict bj, double vj, casadi_int i0, casadi_int i1,
+                     double* cs, double* ct) {
+  double s = 0, t = 0;
+  for (casadi_int i = i0; i < i1; ++i) {
+    double L = u[i] + vj;
+    for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
+    const double e = exp_(L);
+    s += wa[i] * e;
+    if (Wj) t += Wj[i] * e;
+  }
+  *cs += s;
+  *ct += t;
+}
+
+/* rows [0, n) of the JB columns from j0 (hw: W given; inlined with a constant) */
+static inline __attribute__((always_inline)) void fwd_block_(
+    const double* restrict A, const double* restrict B, const double* restrict u,
+    const double* restrict v, const double* restrict wa, const double* restrict W,
+    casadi_int j0, casadi_int n, double* restrict cs, double* restrict ct, const int hw) {
+  double b[JB][D_], vq[JB], s[JB] = {0}, t[JB] = {0};
+  for (int q = 0; q < JB; ++q) {
+    vq[q] = v[j0 + q];
+    for (int d = 0; d < D_; ++d) b[q][d] = B[j0 + q + d * N_];
+  }
+  for (casadi_int i = 0; i < n; ++i) {
+    double a[D_];
+#pragma GCC unroll 16
+    for (int d = 0; d < D_; ++d) a[d] = A[i + d * N_];
+#pragma GCC unroll 8
+    for (int q = 0; q < JB; ++q) {
+      double L = u[i] + vq[q];
+#pragma GCC unroll 16
+      for (int d = 0; d < D_; ++d) L += a[d] * b[q][d];
+      const double e = exp_(L);
+      s[q] += wa[i] * e;
+      if (hw) t[q] += W[i + (j0 + q) * N_] * e;
+    }
+  }
+  for (int q = 0; q < JB; ++q) { cs[q] += s[q]; ct[q] += t[q]; }
+}
+
 static void kern_fwd(const double* restrict A, const double* restrict B,
                      const double* restrict u, const double* restrict v,
                      const double* restrict wa, const double* restrict wb,
                      const double* restrict W, int symm, double* s, double* t) {
   double ss = 0, tt = 0;
-  for (casadi_int j = 0; j < N_; ++j) {
-    double bj[D_];
-    for (int d = 0; d < D_; ++d) bj[d] = B[j + d * N_];
-    const double vj = v[j];
-    const casadi_int n = symm ? j : N_;
-    const double* Wj = W ? W + j * N_ : 0;
-    double cs = 0, ct = 0;
-    if (Wj) {
-      for (casadi_int i = 0; i < n; ++i) {
-        double L = u[i] + vj;
-        for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
-        const double e = exp(L);
-        cs += wa[i] * e;
-        ct += Wj[i] * e;
+  for (casadi_int j0 = 0; j0 < N_; j0 += JB) {
+    const int nc = N_ - j0 < JB ? (int)(N_ - j0) : JB;
+    const casadi_int shared = symm ? j0 : N_;  /* rows every column of the block has */
+    double cs[JB] = {0}, ct[JB] = {0};
+    if (nc == JB && W)
+      fwd_block_(A, B, u, v, wa, W, j0, shared, cs, ct, 1);
+    else if (nc == JB)
+      fwd_block_(A, B, u, v, wa, 0, j0, shared, cs, ct, 0);
+    for (int q = 0; q < nc; ++q) {
+      const casadi_int j = j0 + q;
+      const double* Wj = W ? W + j * N_ : 0;
+      double bj[D_];
+      for (int d = 0; d < D_; ++d) bj[d] = B[j + d * N_];
+      if (nc < JB) fwd_rows(A, u, wa, Wj, bj, v[j], 0, shared, cs + q, ct + q);
+      if (symm) {  /* the rest of the strict upper part, then (j, j) with weight 1 */
+        fwd_rows(A, u, wa, Wj, bj, v[j], j0, j, cs + q, ct + q);
+        double L = u[j] + v[j];
+        for (int d = 0; d < D_; ++d) L += A[j + d * N_] * bj[d];
+        const double e = exp_(L);
+        ss += (2 * cs[q] + wa[j] * e) * wb[j];
+        if (Wj) tt += 2 * ct[q] + Wj[j] * e;
+      } else {
+        ss += cs[q] * wb[j];
+        tt += ct[q];
       }
-    } else {
-      for (casadi_int i = 0; i < n; ++i) {
-        double L = u[i] + vj;
-        for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
-        cs += wa[i] * exp(L);
-      }
-    }
-    if (symm) {
-      double L = u[j] + vj;
-      for (int d = 0; d < D_; ++d) L += A[j + d * N_] * bj[d];
-      const double e = exp(L);
-      ss += (2 * cs + wa[j] * e) * wb[j];
-      if (Wj) tt += 2 * ct + Wj[j] * e;
-    } else {
-      ss += cs * wb[j];
-      tt += ct;
     }
   }
   *s = ss;
@@ -167,69 +235,143 @@ static void kern_fwd(const double* restrict A, const double* restrict B,
 }
 
 /* ---- its reverse: G = (sb wa wb^T + tb W) * Q (doubled above the diagonal when sym);
-   ub = G 1, vb = G^T 1, Ab = G B, Bb = G^T A, wab, wbb; Wb = d t / d W (may be NULL) ---- */
+   ub = G 1, vb = G^T 1, Ab = G B, Bb = G^T A, wab, wbb; Wb = d t / d W (may be NULL).
+   JB columns share one pass over the rows: row i's A_i is loaded, and Ab_i, ub_i and wab_i
+   are updated, once per JB columns instead of once per column. ---- */
+typedef struct {  /* the constants of a column j and its sums over the rows */
+  double b[D_], v, swb, gv, gwb, bb[D_];
+} col_t;
+
+/* rows [i0, i1) of one column, every element weighted f (off the diagonal) */
+static void col_rows(const double* restrict A, const double* restrict u,
+                     const double* restrict wa, const double* restrict Wj, double ftb,
+                     casadi_int i0, casadi_int i1, col_t* c, double* restrict Ab,
+                     double* restrict ub, double* restrict wab, double* restrict Wbj) {
+  for (casadi_int i = i0; i < i1; ++i) {
+    double L = u[i] + c->v;
+    for (int d = 0; d < D_; ++d) L += A[i + d * N_] * c->b[d];
+    const double e = exp_(L);
+    if (Wbj) Wbj[i] = ftb * e;
+    const double g = (c->swb * wa[i] + (Wj ? ftb * Wj[i] : 0)) * e;
+    ub[i] += g; wab[i] += c->swb * e; c->gv += g; c->gwb += wa[i] * e;
+    for (int d = 0; d < D_; ++d) {
+      Ab[i + d * N_] += g * c->b[d];
+      c->bb[d] += g * A[i + d * N_];
+    }
+  }
+}
+
+/* rows [0, n) of JB columns at once (W, Wb: the columns' first, stride N). Inlined with
+   constant hw (W given) and hwb (Wb given), so that the row loop has no branch and
+   vectorises; the column and dimension loops unroll into registers. */
+static inline __attribute__((always_inline)) void block_rows_(
+    const double* restrict A, const double* restrict u, const double* restrict wa,
+    const double* restrict W, double ftb, casadi_int n, col_t* restrict c,
+    double* restrict Ab, double* restrict ub, double* restrict wab, double* restrict Wb,
+    const int hw, const int hwb) {
+  double b[JB][D_], v[JB], swb[JB], gv[JB] = {0}, gwb[JB] = {0}, bb[JB][D_] = {{0}};
+  for (int q = 0; q < JB; ++q) {
+    v[q] = c[q].v; swb[q] = c[q].swb;
+    for (int d = 0; d < D_; ++d) b[q][d] = c[q].b[d];
+  }
+  for (casadi_int i = 0; i < n; ++i) {
+    double a[D_], ab[D_] = {0}, gs = 0, es = 0;
+#pragma GCC unroll 16
+    for (int d = 0; d < D_; ++d) a[d] = A[i + d * N_];
+#pragma GCC unroll 8
+    for (int q = 0; q < JB; ++q) {
+      double L = u[i] + v[q];
+#pragma GCC unroll 16
+      for (int d = 0; d < D_; ++d) L += a[d] * b[q][d];
+      const double e = exp_(L);
+      if (hwb) Wb[i + q * N_] = ftb * e;
+      const double g = (swb[q] * wa[i] + (hw ? ftb * W[i + q * N_] : 0)) * e;
+      gs += g; es += swb[q] * e; gv[q] += g; gwb[q] += wa[i] * e;
+#pragma GCC unroll 16
+      for (int d = 0; d < D_; ++d) { ab[d] += g * b[q][d]; bb[q][d] += g * a[d]; }
+    }
+    ub[i] += gs; wab[i] += es;
+#pragma GCC unroll 16
+    for (int d = 0; d < D_; ++d) Ab[i + d * N_] += ab[d];
+  }
+  for (int q = 0; q < JB; ++q) {
+    c[q].gv += gv[q]; c[q].gwb += gwb[q];
+    for (int d = 0; d < D_; ++d) c[q].bb[d] += bb[q][d];
+  }
+}
+static void block_rows(const double* A, const double* u, const double* wa, const double* W,
+                       double ftb, casadi_int n, col_t* c, double* Ab, double* ub,
+                       double* wab, double* Wb) {
+  if (!W)
+    block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0);
+  else if (!Wb)
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0);
+  else
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, Wb, 1, 1);
+}
+
 static void kern_adj(const double* restrict A, const double* restrict B,
                      const double* restrict u, const double* restrict v,
                      const double* restrict wa, const double* restrict wb,
                      const double* restrict W, int symm, double sb, double tb,
                      double* restrict Ab, double* restrict Bb, double* restrict ub,
                      double* restrict vb, double* restrict wab, double* restrict wbb,
-                     double* restrict Wb, double* restrict e, double* restrict g) {
-  const double f = symm ? 2.0 : 1.0;
+                     double* restrict Wb) {
+  const double f = symm ? 2.0 : 1.0, ftb = f * tb;
   for (casadi_int k = 0; k < N_ * D_; ++k) Ab[k] = 0;
   for (casadi_int k = 0; k < N_; ++k) { ub[k] = 0; wab[k] = 0; }
-  for (casadi_int j = 0; j < N_; ++j) {
-    double bj[D_];
-    for (int d = 0; d < D_; ++d) bj[d] = B[j + d * N_];
-    const double vj = v[j], swbj = f * sb * wb[j], ftb = f * tb;
-    const casadi_int n = symm ? j + 1 : N_;  /* the diagonal is fixed up below */
-    const double* Wj = W ? W + j * N_ : 0;
-    for (casadi_int i = 0; i < n; ++i) {
-      double L = u[i] + vj;
-      for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
-      e[i] = exp(L);
+  col_t c[JB];
+  for (casadi_int j0 = 0; j0 < N_; j0 += JB) {
+    const int nc = N_ - j0 < JB ? (int)(N_ - j0) : JB;
+    for (int q = 0; q < nc; ++q) {
+      const casadi_int j = j0 + q;
+      memset(c + q, 0, sizeof *c);
+      for (int d = 0; d < D_; ++d) c[q].b[d] = B[j + d * N_];
+      c[q].v = v[j];
+      c[q].swb = f * sb * wb[j];
     }
-    double ejj = 0;
-    if (symm) { ejj = e[j]; e[j] = 0; }  /* strict upper part first */
-    if (Wb) {
-      double* Wbj = Wb + j * N_;
-      for (casadi_int i = 0; i < n; ++i) Wbj[i] = ftb * e[i];
-      for (casadi_int i = n; i < N_; ++i) Wbj[i] = 0;
-      if (symm) Wbj[j] = tb * ejj;
-    }
-    double gv = 0, gwb = 0;
-    if (Wj) {
-      for (casadi_int i = 0; i < n; ++i) {
-        const double gi = (swbj * wa[i] + ftb * Wj[i]) * e[i];
-        g[i] = gi; ub[i] += gi; gv += gi; wab[i] += swbj * e[i]; gwb += wa[i] * e[i];
+    /* rows every column of the block has: all of them, or (sym) those above the block */
+    const casadi_int shared = symm ? j0 : N_;
+    if (nc == JB)
+      block_rows(A, u, wa, W ? W + j0 * N_ : 0, ftb, shared, c, Ab, ub, wab,
+                 Wb ? Wb + j0 * N_ : 0);
+    else
+      for (int q = 0; q < nc; ++q)
+        col_rows(A, u, wa, W ? W + (j0 + q) * N_ : 0, ftb, 0, shared, c + q, Ab, ub, wab,
+                 Wb ? Wb + (j0 + q) * N_ : 0);
+    for (int q = 0; q < nc; ++q) {
+      const casadi_int j = j0 + q;
+      const double* Wj = W ? W + j * N_ : 0;
+      double* Wbj = Wb ? Wb + j * N_ : 0;
+      col_t* cq = c + q;
+      if (symm) {  /* the rest of the strict upper part, then (j, j) with weight 1 */
+        col_rows(A, u, wa, Wj, ftb, j0, j, cq, Ab, ub, wab, Wbj);
+        double L = u[j] + cq->v;
+        for (int d = 0; d < D_; ++d) L += A[j + d * N_] * cq->b[d];
+        const double e = exp_(L), swb = sb * wb[j];
+        if (Wbj) {
+          Wbj[j] = tb * e;
+          for (casadi_int i = j + 1; i < N_; ++i) Wbj[i] = 0;
+        }
+        const double g = (swb * wa[j] + (Wj ? tb * Wj[j] : 0)) * e;
+        ub[j] += g; wab[j] += swb * e; cq->gv += g;
+        cq->gwb = f * cq->gwb + wa[j] * e;
+        for (int d = 0; d < D_; ++d) {
+          Ab[j + d * N_] += g * cq->b[d];
+          cq->bb[d] += g * A[j + d * N_];
+        }
       }
-    } else {
-      for (casadi_int i = 0; i < n; ++i) {
-        const double gi = swbj * wa[i] * e[i];
-        g[i] = gi; ub[i] += gi; gv += gi; wab[i] += swbj * e[i]; gwb += wa[i] * e[i];
-      }
+      for (int d = 0; d < D_; ++d) Bb[j + d * N_] = cq->bb[d];
+      vb[j] = cq->gv;
+      wbb[j] = sb * cq->gwb;
     }
-    gwb *= f;
-    if (symm) {  /* diagonal element (j, j), weight 1 */
-      const double gjj = (sb * wb[j] * wa[j] + (Wj ? tb * Wj[j] : 0)) * ejj;
-      g[j] = gjj; ub[j] += gjj; gv += gjj; wab[j] += sb * wb[j] * ejj; gwb += wa[j] * ejj;
-    }
-    for (int d = 0; d < D_; ++d) {
-      const double* restrict Ad = A + d * N_;
-      double* restrict Abd = Ab + d * N_;
-      double acc = 0;
-      for (casadi_int i = 0; i < n; ++i) { Abd[i] += g[i] * bj[d]; acc += g[i] * Ad[i]; }
-      Bb[j + d * N_] = acc;
-    }
-    vb[j] = gv;
-    wbb[j] = sb * gwb;
   }
 }
 
 /* ---- one pair's work space and results (one per pair: no sharing between threads) ---- */
 typedef struct {
   double A[N_ * D_], B[N_ * D_], u[N_], v[N_];  /* za Ts, zb Ts and the exponent's row terms */
-  double Ab[N_ * D_], Bb[N_ * D_], Bc[N_ * D_], ub[N_], vb[N_], e[N_], g[N_];
+  double Ab[N_ * D_], Bb[N_ * D_], Bc[N_ * D_], ub[N_], vb[N_];
   /* shares of the shared adjoints: lk_bar of a and b, beta_bar of a and b, zeta_bar */
   double lka[N_], lkb[N_], wa[N_], wb[N_], za[N_ * D_], zb[N_ * D_];
 } pair_t;
@@ -354,7 +496,7 @@ static void pair_adj(int k, const prep_t* p, const double* beta, const double* T
   const double* W = (LAT_ && symm) ? iK + a * N_ * N_ : 0;
   double* Wb = (LAT_ && symm && iKb) ? iKb + a * N_ * N_ : 0;
   kern_adj(w->A, p->zeta[b], w->u, w->v, beta + a * N_, beta + b * N_, W, symm, sbk, tbk,
-           w->Ab, w->Bc, w->ub, w->vb, w->wa, w->wb, Wb, w->e, w->g);
+           w->Ab, w->Bc, w->ub, w->vb, w->wa, w->wb, Wb);
   const double *za = p->zeta[a], *zbv = p->zeta[b];
   double sumu = 0;
   for (casadi_int i = 0; i < N_; ++i) {
