@@ -68,7 +68,8 @@ for kernel in ("graph", "compiled"):
     for src in gen.sources():  # self-contained: standard C headers only
         for line in src.text.splitlines():
             if line.startswith("#include <"):
-                assert line in ("#include <math.h>", "#include <string.h>"), line
+                assert line in ("#include <math.h>", "#include <stdint.h>",
+                                "#include <string.h>"), line
 print(gens["graph"].layout["inputs"])
 
 # %% [markdown]

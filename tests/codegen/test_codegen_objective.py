@@ -103,6 +103,6 @@ def test_generated_objective_is_self_contained():
         incs = set()
         for src in gen.sources():
             incs |= set(re.findall(r"#include\s*<([^>]+)>", src.text))
-        assert incs <= {"math.h", "string.h"}, incs
+        assert incs <= {"math.h", "stdint.h", "string.h"}, incs  # C99 headers, no library
         co = codegen.CompiledObjective(small_objective(backend="compiled"), backend=backend)
         assert _needed(co.library) <= ALLOWED_NEEDED
