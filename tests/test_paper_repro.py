@@ -225,3 +225,9 @@ def test_the_budget_comparison_pairs_seeds_and_counts_failures_as_budget_plus_on
     # seeds 0-3: 150 needed fewer on 3, more on one (its failure counts as 21 > 11)
     assert row.startswith("| double_pendulum | 4 | 3 / 4 | 9.5 / 13.5 | 3 / 1 / 0 |")
     assert compare({"reference": ref}) == []  # nothing to pair with
+    ramp = [_row("double_pendulum", s, t) for s, t in enumerate([10, 11, 10])]
+    lines = compare({"reference-ramp": ramp, "reference": ref}, ("reference-ramp", "reference"))
+    assert "| seeds | solved (ramp / 150) |" in lines[4]
+    row = next(ln for ln in lines if ln.startswith("| double_pendulum"))
+    # ramp against 150 on seeds 0-2: 10 vs 8, 11 vs 11, 10 vs a failure (21)
+    assert row.startswith("| double_pendulum | 3 | 3 / 2 | 10 / 11 | 1 / 1 / 1 |")

@@ -15,7 +15,7 @@ from .figures import figures
 from .markdown import HEADER, markdown
 from .rows import RunRow, collect
 from .stats import tables
-from .variants import compare
+from .variants import compare_all
 
 RESULTS = Path(__file__).parent.parent / "results"
 MARKDOWN = Path(__file__).parent.parent.parent / "REPRODUCTION.md"
@@ -24,8 +24,9 @@ MARKDOWN = Path(__file__).parent.parent.parent / "REPRODUCTION.md"
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m paper_repro.report")
     ap.add_argument("--runs", type=Path, default=DEFAULT_OUT)
-    ap.add_argument("--variant", nargs="+", default=["reference", "paper", "paper-gpstop"],
-                    help="one or more of paper, reference, paper-gpstop, quick")
+    ap.add_argument("--variant", nargs="+",
+                    default=["reference", "paper", "paper-gpstop", "reference-ramp"],
+                    help="one or more of paper, reference, paper-gpstop, reference-ramp, quick")
     ap.add_argument("--results", type=Path, default=RESULTS)
     ap.add_argument("--markdown", type=Path, default=MARKDOWN)
     a = ap.parse_args(argv)
@@ -40,7 +41,7 @@ def main(argv=None) -> int:
         sections.append(write_variant(rows, variant, results, a.markdown))
     if not sections:
         ap.error(f"no finished trials under {a.runs} for {a.variant}")
-    budgets = compare(by_variant)
+    budgets = compare_all(by_variant)
     if budgets:
         sections.append("\n".join(budgets))
     notes = Path(__file__).parent.parent / "NOTES.md"  # hand-written status and findings

@@ -1,5 +1,6 @@
-"""The line-search budgets compared: PILCO in variant `reference` (150 line searches, the
-learner's default) against variant `paper` (the paper's budgets), on the seeds both ran."""
+"""The line-search budgets compared on the seeds both variants ran, PILCO only: `reference`
+(150 line searches, the learner's default) against `paper` (the paper's budgets), and
+`reference-ramp` (150 reached over the first trials) against each of them."""
 
 from __future__ import annotations
 
@@ -8,16 +9,20 @@ import numpy as np
 from .rows import RunRow
 from .stats import paired_trials
 
-#: the variants compared, (new, old)
-PAIR = ("reference", "paper")
+#: the variants compared, (new, old), and how the table names each
+PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"))
+LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
+          "paper-gpstop": "gpstop"}
+TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
+          "reference-ramp": "`reference-ramp` (19 k line searches in trial k, 150 from trial 8)"}
 
 
-def compare(rows: dict[str, list[RunRow]]) -> list[str]:
-    """Markdown lines of the comparison; ``rows`` maps a variant to its rows. Per system with
+def compare(rows: dict[str, list[RunRow]], pair: tuple[str, str] = PAIRS[0]) -> list[str]:
+    """Markdown lines of one comparison; ``rows`` maps a variant to its rows. Per system with
     at least two seeds complete in both: solved, median trials (failures counted as the
     budget + 1), on how many seeds each needed fewer trials, and the paired Wilcoxon p."""
-    new, old = ({r.system: {} for r in rows.get(v, [])} for v in PAIR)
-    for v, table in zip(PAIR, (new, old), strict=True):
+    new, old = ({r.system: {} for r in rows.get(v, [])} for v in pair)
+    for v, table in zip(pair, (new, old), strict=True):
         for r in rows.get(v, []):
             if r.method == "pilco" and r.complete:
                 table[r.system][r.seed] = r
@@ -36,9 +41,16 @@ def compare(rows: dict[str, list[RunRow]]) -> list[str]:
                      f"{int(np.sum(d > 0))} / {int(np.sum(d == 0))} | {p:.2g} |")
     if not lines:
         return []
-    return ["## PILCO's line-search budget: `reference` (150) against `paper`", "",
+    n, o = (LABELS.get(v, v) for v in pair)
+    return [f"## PILCO's line-search budget: {TITLES.get(pair[0], pair[0])} against "
+            f"{TITLES.get(pair[1], pair[1])}", "",
             "Paired seeds complete in both variants; trials to success with failures counted "
             "as the trial budget + 1.", "",
-            "| system | seeds | solved (150 / paper) | median trials (150 / paper) | "
-            "seeds where 150 needed fewer / more / the same | paired Wilcoxon p |",
+            f"| system | seeds | solved ({n} / {o}) | median trials ({n} / {o}) | "
+            f"seeds where {n} needed fewer / more / the same | paired Wilcoxon p |",
             "|---|---|---|---|---|---|", *lines, ""]
+
+
+def compare_all(rows: dict[str, list[RunRow]]) -> list[str]:
+    """The lines of every comparison in PAIRS that has paired seeds."""
+    return [line for pair in PAIRS for line in compare(rows, pair)]
