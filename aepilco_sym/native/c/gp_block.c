@@ -131,7 +131,8 @@ static void rowdot_half(const double* restrict A, const double* restrict Z,
    vector register, so the sweeps' accumulators were spilled and reloaded around each call.
    exp(x) = 2^n p(r), n = rint(x / ln 2), r = x - n ln 2 (two fma steps, |r| <= ln2 / 2),
    p the degree-13 Taylor polynomial (truncation 4e-18); within 1 ulp of libm's exp. Inputs
-   are clamped to [-708, 709]: below, the result is < 4e-308 instead of a denormal or 0. */
+   are clamped to [-708, 709]: below, the result is exp(-708) = 3.3e-308 instead of a denormal
+   or 0 (an absolute error below 4e-308); above, exp(709) instead of inf. */
 static inline double exp_(double x) {
   x = fmin(fmax(x, -708.0), 709.0);
   const double n = __builtin_rint(x * 1.4426950408889634074);
