@@ -210,3 +210,27 @@ def test_shipped_c_sources_compile_cleanly(name, defines, tmp_path):
     proc = subprocess.run([compiler(), "-std=c99", "-Wall", "-Werror", "-fsyntax-only",
                            *defines, str(src)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_the_kernel_exp_keeps_nan_and_the_zero_below_underflow():
+    """The N x N sweeps' own exp (exp_): a NaN in T reaches s and t (and only them), and
+    exponents far below -708 (points far apart) give exact zeros, not tiny numbers."""
+    N, D, E = 9, 3, 2
+    rng = np.random.default_rng(5)
+    gp = random_gp(rng, N, D, E)
+    f = gp_block_compiled(N, D, E, True)
+    P = E * (E + 1) // 2
+    args = [gp.X, gp.X.mean(0), gp.beta, gp.hyp, np.hstack([0.5 * np.eye(D)] * E), np.ones(E),
+            np.hstack([0.3 * np.eye(D)] * P), np.ones(P), gp.iK_stacked()]
+    M, C, s, t = (np.array(o) for o in f(*args))
+    assert np.all(np.isfinite(s)) and np.all(np.isfinite(t))
+    bad = list(args)
+    bad[6] = bad[6].copy()
+    bad[6][0, 0] = np.nan  # T of pair (0, 0)
+    M2, C2, s2, t2 = (np.array(o) for o in f(*bad))
+    assert np.isnan(s2[0]) and np.isnan(t2[0])
+    assert np.array_equal(M2, M) and np.array_equal(C2, C)
+    far = list(args)
+    far[7] = np.full(P, 3000.0)  # ln|G| = 3000: every exponent below -1400
+    _, _, s3, t3 = (np.array(o) for o in f(*far))
+    assert np.all(s3 == 0.0) and np.all(t3 == 0.0)

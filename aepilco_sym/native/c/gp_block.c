@@ -130,11 +130,13 @@ static void rowdot_half(const double* restrict A, const double* restrict Z,
 /* exp for the N x N sweeps, inlined: a call to the vector library's exp clobbers every
    vector register, so the sweeps' accumulators were spilled and reloaded around each call.
    exp(x) = 2^n p(r), n = rint(x / ln 2), r = x - n ln 2 (two fma steps, |r| <= ln2 / 2),
-   p the degree-13 Taylor polynomial (truncation 4e-18); within 1 ulp of libm's exp. Inputs
-   are clamped to [-708, 709]: below, the result is exp(-708) = 3.3e-308 instead of a denormal
-   or 0 (an absolute error below 4e-308); above, exp(709) instead of inf. */
-static inline double exp_(double x) {
-  x = fmin(fmax(x, -708.0), 709.0);
+   p the degree-13 Taylor polynomial (truncation 4e-18); within 1 ulp of libm's exp. Below
+   -708 it returns 0 (libm: a denormal down to -745, an absolute difference below 4e-308), so
+   that far-apart points give exact zeros, as before, and no denormal products; above 709,
+   inf; a NaN stays NaN (tested by its bits: -ffast-math lets the compiler assume x == x). */
+static const union { uint64_t u; double d; } EXP_INF = {0x7ff0000000000000ULL};
+static inline double exp_(double x0) {
+  const double x = fmin(fmax(x0, -708.0), 709.0);  /* keeps 2^n a normal number */
   const double n = __builtin_rint(x * 1.4426950408889634074);
   double r = fma(-n, 6.93147180369123816490e-01, x);  /* ln 2 = hi + lo, n hi exact */
   r = fma(-n, 1.90821492927058770002e-10, r);
@@ -144,10 +146,17 @@ static inline double exp_(double x) {
                                1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0};
 #pragma GCC unroll 16
   for (int k = 0; k < 13; ++k) p = fma(p, r, c[k]);
-  uint64_t bits;
+  uint64_t bits, xb;
   memcpy(&bits, &p, sizeof bits);
   bits += (uint64_t)(int64_t)n << 52;  /* times 2^n: n within the exponent's range after the
                                           clamp (unsigned: wraps as two's complement) */
+  memcpy(&p, &bits, sizeof p);
+  p = x0 > 709.0 ? EXP_INF.d : p;
+  p = x0 < -708.0 ? 0.0 : p;
+  memcpy(&bits, &p, sizeof bits);
+  memcpy(&xb, &x0, sizeof xb);
+  const uint64_t nan = -(uint64_t)((xb & 0x7fffffffffffffffULL) > EXP_INF.u);  /* all ones */
+  bits = (bits & ~nan) | (xb & nan);
   memcpy(&p, &bits, sizeof p);
   return p;
 }
