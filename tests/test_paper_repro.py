@@ -231,3 +231,10 @@ def test_the_budget_comparison_pairs_seeds_and_counts_failures_as_budget_plus_on
     row = next(ln for ln in lines if ln.startswith("| double_pendulum"))
     # ramp against 150 on seeds 0-2: 10 vs 8, 11 vs 11, 10 vs a failure (21)
     assert row.startswith("| double_pendulum | 3 | 3 / 2 | 10 / 11 | 1 / 1 / 1 |")
+
+
+def test_cpu_seconds_per_trial_name_the_runs_that_recorded_them():
+    from paper_repro.report.stats import _median_of
+    assert _median_of([1.0, 3.0]) == "2.0"
+    assert _median_of([1.0, 2.0, None]) == "1.5 (2 runs)"  # an older run has no record
+    assert _median_of([None, None]) == "-"

@@ -141,6 +141,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         raise ValueError("history must start with the random-rollout record (trial 0)")
     if not history:
         rng = np.random.default_rng([config.seed, 0])
+        cpu = time.process_time()
         t = time.perf_counter()
         rolls = [_checked(collect(random_policy(p, rng), H, rng), p, H)
                  for _ in range(config.n_random)]
@@ -148,7 +149,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         rec = TrialRecord(0, 0, 0.0, 0.0, 0.0, time.perf_counter() - t, "random", 0, 0,
                           math.nan, math.nan, nan, nan, rolls[-1].cost[1:],
                           rolls[-1].x_true[-1], rule(rolls[-1].cost[1:]), rolls,
-                          **_violation_fields(cons, p, rolls))
+                          t_cpu=time.process_time() - cpu, **_violation_fields(cons, p, rolls))
         history.append(rec)
         yield rec
     rollouts = [r for rec in history for r in rec.rollouts]
@@ -158,6 +159,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         if config.finished(history):
             return
         rng = np.random.default_rng([config.seed, k])
+        cpu = time.process_time()
         X, Y = data_from_rollouts(p, rollouts)
         t = time.perf_counter()
         sparse = len(X) > p.n_inducing
@@ -200,6 +202,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                           np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
                           rule(real), [roll], hyp, Xu, theta, parts["logdet"],
                           opt_failed=res.n_failed, gp_evals=gp.train_evals,
+                          t_cpu=time.process_time() - cpu,
                           exploration=config.exploration,
                           J_cost=parts["cost"], J_explore=parts["explore"],
                           pred_info=parts["info"], **_constraint_fields(parts, res),

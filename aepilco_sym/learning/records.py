@@ -39,6 +39,8 @@ class TrialRecord:
     pred_logdet: np.ndarray | None = None  # (H,) predicted ln|Sigma_t|, t = 1..H
     opt_failed: int | None = None  # policy-search evaluations with a non-finite J or gradient
     gp_evals: int | None = None  # objective evaluations of this trial's GP training
+    t_cpu: float | None = None  # CPU seconds of the whole trial, all threads of the process
+    # (where runs share the cores, t_gp + t_opt + t_rollout overstates the trial's work)
     # (None in this and the fields below: not recorded, runs saved before the field existed)
     exploration: str | None = None  # the term alpha weighted (objective/terms.py)
     J_cost: float | None = None  # J's two parts at the policy kept: sum_t E[c_t] ...

@@ -279,7 +279,7 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                                        "J0", "J", "success")}
         fields["J0"], fields["J"] = (float("nan") if v is None else v
                                      for v in (fields["J0"], fields["J"]))
-        for name in ("opt_failed", "gp_evals", "exploration", "J_cost", "J_explore",
+        for name in ("opt_failed", "gp_evals", "t_cpu", "exploration", "J_cost", "J_explore",
                      *CONSTRAINT_SCALARS):
             fields[name] = meta.get(name)  # absent in older run folders
         if arrays:

@@ -76,15 +76,19 @@ def markdown(t: dict, rows: list[RunRow], figs: list[str], variant: str, rel: st
             paper = "" if "@" in method else s["paper_distance"].get(key, "")
             lines.append(f"| {system} | {method} | {r['distance']} | {paper} |")
     lines += ["", "### Table 8 analog: wall time on this machine (2 cores)", "",
+              "Wall time counts a trial's GP training, policy search and rollout; where runs "
+              "shared the cores it overstates the work, which the CPU seconds (all threads of "
+              "the run's process; runs from 2026-12-16 on) do not.", "",
               "| system | method | total to success (s, median) | per trial (s, median) | "
-              "paper total / per trial |", "|---|---|---|---|---|"]
+              "CPU s per trial (median) | paper total / per trial |",
+              "|---|---|---|---|---|---|"]
     for system, s in t.items():
         for method, r in s["methods"].items():
             key = "pilco" if method == "pilco" else "aepilco"
             pt = None if "@" in method else s["paper_time"].get(key)
             paper = f"{pt[0]} / {pt[1]}" if pt else ""
             lines.append(f"| {system} | {method} | {r['time_total_s']} | "
-                         f"{r['time_per_trial_s']} | {paper} |")
+                         f"{r['time_per_trial_s']} | {r['cpu_per_trial_s']} | {paper} |")
     lines += ["", "### Scale of the exploration term", "",
               "J = sum_t E[c_t] + its exploration part: -/+ alpha sum_t ln det Sigma_t "
               "(term 'paper'), -alpha / (H D0) sum_t ln det Sigma_t from the start policy's "

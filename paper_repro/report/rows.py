@@ -46,6 +46,8 @@ class RunRow:
     search_evals: tuple[int, ...]  # per trial: objective evaluations of the policy search
     search_failed: tuple[int | None, ...]  # per trial: non-finite probes; None: not recorded
     final_eval: float | None = None  # share of start states the final policy solves
+    cpu_per_trial: float | None = None  # mean CPU seconds per controlled trial (all threads);
+    # None where a trial did not record it
     # (eval.json of the last trial, aepilco eval); None: not evaluated
     exploration: str = "paper"  # the term alpha weighs (LearnerConfig.exploration)
     sum_info: tuple[float, ...] = ()  # per trial: sum_t I_t (runs that recorded it)
@@ -98,6 +100,9 @@ def collect(root: Path) -> list[RunRow]:
                     explore=tuple(_explore(r, cfg) for r in ctrl),
                     search_failed=tuple(r.opt_failed for r in ctrl),
                     final_eval=_final_eval(run, recs[-1].trial),
+                    cpu_per_trial=(float(np.mean([r.t_cpu for r in ctrl]))
+                                   if ctrl and all(r.t_cpu is not None for r in ctrl)
+                                   else None),
                 ))
     return rows
 

@@ -18,6 +18,16 @@ def _median_all(lists) -> float | None:
     return float(np.median(vals)) if vals else None
 
 
+def _median_of(xs) -> str:
+    """'12.3' (the median of the recorded values, one per run), '-' if none recorded them;
+    runs without one are left out, and so named by the count: '12.3 (4 runs)'."""
+    vals = [x for x in xs if x is not None]
+    if not vals:
+        return "-"
+    text = f"{np.median(vals):.1f}"
+    return text if len(vals) == len(xs) else f"{text} ({len(vals)} runs)"
+
+
 def _share_failed(counts) -> float | None:
     """Share of searches with a non-finite probe; None if any run predates the record."""
     if not counts or any(c is None for c in counts):
@@ -81,6 +91,7 @@ def tables(rows: list[RunRow]) -> dict:
                 "distance": _med_iqr(np.array(dist), 10**9, ".3f") if dist else "-",
                 "time_total_s": f"{np.median(tot):.0f}" if tot else "-",
                 "time_per_trial_s": f"{np.median([r.time_per_trial for r in m]):.1f}",
+                "cpu_per_trial_s": _median_of([r.cpu_per_trial for r in m]),
                 "final_eval": _share([r.final_eval for r in m if r.final_eval is not None]),
                 "seeds": sorted(r.seed for r in m),
                 "spread": (float(np.median([np.mean(r.spread) for r in m if r.spread]))

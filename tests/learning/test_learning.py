@@ -113,6 +113,7 @@ def test_learn_records_shapes():
     assert r.hyp.shape == (8, 4) and r.Xu is None
     assert np.all(r.pred_cost_std >= 0) and r.t_opt > 0 and r.opt_evals >= 1
     assert np.allclose(r.real_cost, r.rollouts[0].cost[1:])
+    assert recs[0].t_cpu > 0 and r.t_cpu > 0  # CPU seconds of the trial, all threads
 
 
 def test_the_loop_runs_a_linear_policy():

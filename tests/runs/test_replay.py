@@ -70,15 +70,17 @@ def test_failed_probes_are_recorded_and_old_folders_read_as_unknown(saved_run, t
     assert [r.opt_failed for r in load_trials(out)] == [None, 0, 0]  # 0: none failed
     evals = [r.gp_evals for r in load_trials(out, arrays=False)]
     assert evals[0] is None and all(isinstance(n, int) and n > 0 for n in evals[1:])
+    assert all(r.t_cpu > 0 for r in load_trials(out, arrays=False))  # saved and read back
     old = tmp_path / "old"
     shutil.copytree(out, old)
     lines = (old / "trials.jsonl").read_text().splitlines()
-    new = ("opt_failed", "gp_evals")
+    new = ("opt_failed", "gp_evals", "t_cpu")
     stripped = [json.dumps({k: v for k, v in json.loads(ln).items() if k not in new})
                 for ln in lines]
     (old / "trials.jsonl").write_text("\n".join(stripped) + "\n")
     assert [r.opt_failed for r in load_trials(old)] == [None, None, None]
     assert [r.gp_evals for r in load_trials(old)] == [None, None, None]
+    assert [r.t_cpu for r in load_trials(old)] == [None, None, None]
 
 
 def test_a_bfgs_wp_search_with_a_stall_rule_replays_exactly(tmp_path):
