@@ -37,10 +37,13 @@ class TrialReplay:
     start: np.ndarray  # the theta that search started from (n_params,)
 
     def search(self, **changes) -> OptimResult:
-        """Repeat trial k's policy search (the run's optimizer, budget and stall rule);
-        keyword arguments of optimize_policy override them, e.g. method="lbfgsb"."""
+        """Repeat trial k's policy search (the run's optimizer, trial k's budget and the stall
+        rule); keyword arguments of optimize_policy override them, e.g. method="lbfgsb".
+        A trial whose search made no progress and was repeated from a fresh policy (its
+        status says so) replays the first search only."""
         cfg = self.config
-        kw = {"method": cfg.optimizer, "max_iter": cfg.max_iter, "stall": cfg.stall()}
+        kw = {"method": cfg.optimizer, "max_iter": cfg.search_budget(self.record.trial),
+              "stall": cfg.stall()}
         return optimize_policy(self.objective, self.start, **(kw | changes))
 
 

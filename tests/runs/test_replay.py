@@ -91,3 +91,13 @@ def test_a_bfgs_wp_search_with_a_stall_rule_replays_exactly(tmp_path):
     assert (res.n_eval, res.J, res.status) == (rec.opt_evals, rec.J, rec.opt_status)
     other = replay_trial(tmp_path / "run", 1).search(method="lbfgsb", stall=None)
     assert other.n_eval != rec.opt_evals  # another search: the check can fail
+
+
+def test_a_trial_of_a_run_with_a_budget_ramp_replays_with_its_own_budget(tmp_path):
+    cfg = LearnerConfig(trials=2, max_iter=12, budget_ramp=3, n_centres=5, seed=2)
+    recs = run_to_folder(CARTPOLE, cfg, tmp_path / "run", plots=False)
+    for k in (1, 2):  # 4 and 8 line searches, not 12
+        res = replay_trial(tmp_path / "run", k).search()
+        assert (res.n_iter, res.n_eval, res.J) == (recs[k].opt_iters, recs[k].opt_evals,
+                                                   recs[k].J)
+        assert res.n_iter <= cfg.search_budget(k) < cfg.max_iter
