@@ -61,7 +61,7 @@ def compare(out: Path, methods, budget, stall) -> None:
             continue
         for rec in load_trials(run)[1:]:
             rp = replay_trial(run, rec.trial)
-            K = budget or rp.config.max_iter
+            K = budget or rp.config.search_budget(rec.trial)
             J0 = rp.objective.value(rp.start)
             res = {}
             for m in methods:

@@ -256,7 +256,8 @@ def cmd_run(a, ap) -> int:
         print(f"{out}: resuming after trial {history[-1].trial}")
     through = "" if env_id is None else f" through {env_id}"
     print(f"{problem.name}{through}: {config.method}, {config.trials} trials, seed "
-          f"{config.seed}, optimizer {config.optimizer} ({config.max_iter} iterations), "
+          f"{config.seed}, optimizer {config.optimizer} ({config.max_iter} iterations"
+          f"{'' if config.budget_ramp is None else f', reached at trial {config.budget_ramp}'}), "
           f"output {out}")
     bar = None
 
