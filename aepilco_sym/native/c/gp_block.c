@@ -161,6 +161,15 @@ static inline double exp_(double x0) {
   return p;
 }
 
+/* one entry Q_ij = exp(u_i + v_j + A_i . b_j): uv = u_i + v_j, A_i read with ``stride``
+   (N_ in A, 1 in a row already loaded) */
+static inline __attribute__((always_inline)) double q_entry(const double* a, casadi_int stride,
+                                                            double uv, const double* b) {
+#pragma GCC unroll 16
+  for (int d = 0; d < D_; ++d) uv += a[d * stride] * b[d];
+  return exp_(uv);
+}
+
 /* ---- the N x N kernel, forward: s = wa^T Q wb, t = sum(W * Q); sym: i <= j only.
    Like the reverse below, JB columns share each pass over the rows. ---- */
 #define JB 4
@@ -171,9 +180,7 @@ static void fwd_rows(const double* restrict A, const double* restrict u,
                      double* cs, double* ct) {
   double s = 0, t = 0;
   for (casadi_int i = i0; i < i1; ++i) {
-    double L = u[i] + vj;
-    for (int d = 0; d < D_; ++d) L += A[i + d * N_] * bj[d];
-    const double e = exp_(L);
+    const double e = q_entry(A + i, N_, u[i] + vj, bj);
     s += wa[i] * e;
     if (Wj) t += Wj[i] * e;
   }
@@ -197,10 +204,7 @@ static inline __attribute__((always_inline)) void fwd_block_(
     for (int d = 0; d < D_; ++d) a[d] = A[i + d * N_];
 #pragma GCC unroll 8
     for (int q = 0; q < JB; ++q) {
-      double L = u[i] + vq[q];
-#pragma GCC unroll 16
-      for (int d = 0; d < D_; ++d) L += a[d] * b[q][d];
-      const double e = exp_(L);
+      const double e = q_entry(a, 1, u[i] + vq[q], b[q]);
       s[q] += wa[i] * e;
       if (hw) t[q] += W[i + (j0 + q) * N_] * e;
     }
@@ -229,9 +233,7 @@ static void kern_fwd(const double* restrict A, const double* restrict B,
       if (nc < JB) fwd_rows(A, u, wa, Wj, bj, v[j], 0, shared, cs + q, ct + q);
       if (symm) {  /* the rest of the strict upper part, then (j, j) with weight 1 */
         fwd_rows(A, u, wa, Wj, bj, v[j], j0, j, cs + q, ct + q);
-        double L = u[j] + v[j];
-        for (int d = 0; d < D_; ++d) L += A[j + d * N_] * bj[d];
-        const double e = exp_(L);
+        const double e = q_entry(A + j, N_, u[j] + v[j], bj);
         ss += (2 * cs[q] + wa[j] * e) * wb[j];
         if (Wj) tt += 2 * ct[q] + Wj[j] * e;
       } else {
@@ -258,9 +260,7 @@ static void col_rows(const double* restrict A, const double* restrict u,
                      casadi_int i0, casadi_int i1, col_t* c, double* restrict Ab,
                      double* restrict ub, double* restrict wab, double* restrict Wbj) {
   for (casadi_int i = i0; i < i1; ++i) {
-    double L = u[i] + c->v;
-    for (int d = 0; d < D_; ++d) L += A[i + d * N_] * c->b[d];
-    const double e = exp_(L);
+    const double e = q_entry(A + i, N_, u[i] + c->v, c->b);
     if (Wbj) Wbj[i] = ftb * e;
     const double g = (c->swb * wa[i] + (Wj ? ftb * Wj[i] : 0)) * e;
     ub[i] += g; wab[i] += c->swb * e; c->gv += g; c->gwb += wa[i] * e;
@@ -290,10 +290,7 @@ static inline __attribute__((always_inline)) void block_rows_(
     for (int d = 0; d < D_; ++d) a[d] = A[i + d * N_];
 #pragma GCC unroll 8
     for (int q = 0; q < JB; ++q) {
-      double L = u[i] + v[q];
-#pragma GCC unroll 16
-      for (int d = 0; d < D_; ++d) L += a[d] * b[q][d];
-      const double e = exp_(L);
+      const double e = q_entry(a, 1, u[i] + v[q], b[q]);
       if (hwb) Wb[i + q * N_] = ftb * e;
       const double g = (swb[q] * wa[i] + (hw ? ftb * W[i + q * N_] : 0)) * e;
       gs += g; es += swb[q] * e; gv[q] += g; gwb[q] += wa[i] * e;
@@ -356,9 +353,7 @@ static void kern_adj(const double* restrict A, const double* restrict B,
       col_t* cq = c + q;
       if (symm) {  /* the rest of the strict upper part, then (j, j) with weight 1 */
         col_rows(A, u, wa, Wj, ftb, j0, j, cq, Ab, ub, wab, Wbj);
-        double L = u[j] + cq->v;
-        for (int d = 0; d < D_; ++d) L += A[j + d * N_] * cq->b[d];
-        const double e = exp_(L), swb = sb * wb[j];
+        const double e = q_entry(A + j, N_, u[j] + cq->v, cq->b), swb = sb * wb[j];
         if (Wbj) {
           Wbj[j] = tb * e;
           for (casadi_int i = j + 1; i < N_; ++i) Wbj[i] = 0;
