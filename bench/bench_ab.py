@@ -21,7 +21,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve()
@@ -52,25 +51,18 @@ def measure_here(system: str, path: Path, repeat: int) -> dict:
     from aepilco_sym.gp import GaussianProcess
     from aepilco_sym.problems import get_problem
 
+    from timing import best_time  # bench/, the script's directory
+
     threadpool_limits(1)
     d = np.load(path)
     gp = GaussianProcess(d["X"], d["beta"], d["iK"], d["hyp"])
     obj = ae.make_objective(get_problem(system), None, None, gp=gp)
     theta = obj.initial_params()
-    obj.value_and_grad(theta)  # builds and loads the compiled block
-
-    def best(f, k):
-        times = []
-        for _ in range(k):
-            t = time.perf_counter()
-            f()
-            times.append(time.perf_counter() - t)
-        return min(times)
 
     buf = np.random.default_rng(1).standard_normal(gp.E * (gp.E + 1) // 2 * gp.N ** 2)
     out = np.empty_like(buf)
-    return {"JG_s": best(lambda: obj.value_and_grad(theta), repeat),
-            "floor_s": obj.H * best(lambda: np.exp(buf, out=out), 5), "H": obj.H}
+    return {"JG_s": best_time(lambda: obj.value_and_grad(theta), repeat),
+            "floor_s": obj.H * best_time(lambda: np.exp(buf, out=out), 5), "H": obj.H}
 
 
 def measure(tree: Path, system: str, path: Path, threads: int, repeat: int) -> dict:
