@@ -6,15 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..configs import BUDGET_RAMP
 from .rows import RunRow
 from .stats import paired_trials
 
 #: the variants compared, (new, old), and how the table names each
 PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"))
-LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
-          "paper-gpstop": "gpstop"}
+LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp"}
 TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
-          "reference-ramp": "`reference-ramp` (19 k line searches in trial k, 150 from trial 8)"}
+          "reference-ramp": f"`reference-ramp` (150 reached over the first {BUDGET_RAMP} "
+                            "trials)"}
 
 
 def compare(rows: dict[str, list[RunRow]], pair: tuple[str, str] = PAIRS[0]) -> list[str]:
