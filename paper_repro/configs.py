@@ -83,7 +83,9 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: speed issue's candidate, compared on paired seeds against `paper` before it is adopted.
 #: reference-ramp: the reference's 150 reached over the first BUDGET_RAMP trials
 #: (LearnerConfig.budget_ramp), compared on paired seeds against both.
-VARIANTS = ("paper", "reference", "paper-gpstop", "reference-ramp")
+#: reference-noisy: the reference with the policy predicted on noisy observations
+#: (LearnerConfig.noisy_input), compared on paired seeds against `reference`.
+VARIANTS = ("paper", "reference", "paper-gpstop", "reference-ramp", "reference-noisy")
 #: ours: trial 1 searches ceil(150 / 8) = 19 line searches (about the paper's 20 on the
 #: double pendulum), trial k 19 k, the whole 150 from trial 8 on
 BUDGET_RAMP = 8
@@ -162,4 +164,5 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          n_centres=centres, fitc_max_iter=10 if quick else 100,
                          gp_max_iter=30 if quick else 300,
                          gp_stop_window=gp_stop[0], gp_stop_rtol=gp_stop[1],
-                         stop_after_success=None if quick else s.stop_after_success)
+                         stop_after_success=None if quick else s.stop_after_success,
+                         noisy_input=variant == "reference-noisy")

@@ -33,7 +33,8 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "stop_after_success", "optimizer", "max_iter", "budget_ramp", "stall_window",
             "stall_tol", "policy", "n_centres", "backend", "c_objective", "gp_stop_window",
             "gp_stop_rtol",
-            "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start")
+            "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
+            "noisy_input")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -99,6 +100,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      default=None,
                      help="keep a search that lowered J not at all (default: search again "
                      "from a fresh draw of the initial policy and keep the lower J)")
+    run.add_argument("--noisy-input", action="store_true", default=None,
+                     help="predict the policy acting on noisy observations (the GP's noise "
+                     "variance / 2 per state added to its input distribution): policies "
+                     "that amplify sensor noise cost more (default: off, as the original)")
     run.add_argument("--gp-stop-window", type=int_at_least("--gp-stop-window"), metavar="W",
                      help="GP training: end a fit once W L-BFGS-B iterations lowered its "
                      "objective by less than --gp-stop-rtol (relative); default: run every "

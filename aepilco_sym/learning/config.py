@@ -70,6 +70,10 @@ class LearnerConfig:
     """omega of alpha_t = alpha_0 exp(-omega t) (paper Eq. 20); None = fixed alpha."""
     literal_sign: bool = False
     """Use Eq. 12's printed sign (alpha > 0 penalises entropy) instead of rewarding entropy."""
+    noisy_input: bool = False
+    """Predict the policy acting on noisy observations: its input distribution gets the GP's
+    noise variance / 2 per state (objective/propagate.py, step 2). Off = the original
+    package's optimiser, whose policies may amplify observation noise."""
     trials: int = 10
     """Number of controlled trials after the random rollouts."""
     n_random: int = 1

@@ -174,7 +174,8 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                              policy=make_policy(p, config.policy, config.n_centres),
                              exploration=config.exploration, constraints=cons,
                              risk=config.risk, constraint_form=config.constraint_form,
-                             penalty=config.penalty_weight)  # IPOPT: of its first search
+                             penalty=config.penalty_weight,  # IPOPT: of its first search
+                             noisy_input=config.noisy_input)
         theta0 = obj.initial_params() if theta is None else theta
         if config.alpha_auto:
             solved = sum(r.success for r in history if r.trial > 0)

@@ -41,8 +41,8 @@ class ObjectiveFunctions:
 @lru_cache(maxsize=8)  # data are inputs: trials with the same shapes reuse the graph
 def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
                     horizon_mode: str = "inline", literal_sign: bool = False,
-                    exploration: str = "paper", n_constraints: int = 0
-                    ) -> ObjectiveFunctions:
+                    exploration: str = "paper", n_constraints: int = 0,
+                    noisy_input: bool = False) -> ObjectiveFunctions:
     """Build J for ``problem`` with ``policy`` and N GP points (or inducing inputs).
 
     ``exploration``: the term alpha weights (terms.EXPLORATION_MODES); every mode's breakdown
@@ -53,6 +53,8 @@ def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
     Output M is (D0, H) (column t-1 = mean of x_t); Sigma is (D0, D0*H), blocks side by side.
     ``n_constraints`` > 0 adds ``constraints`` (objective/constraints.py): the margins of that
     many chance constraints on the same horizon graph (0: J's Functions only, as before).
+    ``noisy_input``: the policy acts on observations x + e, e ~ N(0, diag(sn^2 / 2))
+    (objective/propagate.py, step 2); off reproduces the original package's optimiser.
     """
     if horizon_mode not in HORIZON_MODES:
         raise ValueError(f"horizon_mode must be one of {HORIZON_MODES}, got {horizon_mode!r}")
@@ -76,9 +78,10 @@ def build_objective(problem, policy, N: int, H: int, *, backend: str = "graph",
     # J's own chain carries V only where J needs it, so the paper's term keeps the graph (and
     # the numbers) it always had; elsewhere I_t comes from a probe, a call node on the same
     # (m, S) that only the breakdown (once per trial) evaluates
-    step = step_function(problem, policy, N, backend, exploration == "info-gain")
+    step = step_function(problem, policy, N, backend, exploration == "info-gain",
+                         noisy_input)
     probe = step if exploration == "info-gain" else step_function(problem, policy, N,
-                                                                     backend, True)
+                                                                     backend, True, noisy_input)
     stage = stage_function(problem)
     info_gain = info_gain_function(E)
     log_sn = gp[3][problem.n_gp_in + 1, :].T

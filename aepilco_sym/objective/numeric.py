@@ -211,7 +211,7 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
                    horizon_mode: str = "inline", gp: GaussianProcess | None = None,
                    policy=None, exploration: str = "paper", constraints=None,
                    risk: float = 0.05, penalty: float = 0.0,
-                   constraint_form: str = "step") -> Objective:
+                   constraint_form: str = "step", noisy_input: bool = False) -> Objective:
     """The objective of ``problem`` on dynamics data X (n, D), Y (n, E).
 
     X rows are GP inputs in the problem's layout (cart pole: [x, xd, thd, sin th, cos th, u]),
@@ -226,6 +226,8 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     >= 1 - ``risk`` per step (objective/constraints.py); ``penalty`` rho > 0 adds rho P to
     value_and_grad (the BFGS searches), 0 leaves J alone (IPOPT takes them as constraints);
     ``constraint_form`` chooses IPOPT's rows ('step' or 'smooth', objective/constraints.py).
+    ``noisy_input``: predict the policy acting on noisy observations, the GP's noise
+    variance / 2 per state (objective/propagate.py); off: the original package's J.
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem (e.g. aepilco_sym.problems.CARTPOLE), "
@@ -265,7 +267,8 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     fns = build_objective(prob, policy, gp.N, int(H), backend=resolve_backend(backend),
                           horizon_mode=horizon_mode, literal_sign=literal_sign,
                           exploration=exploration,
-                          n_constraints=0 if constraints is None else constraints.n)
+                          n_constraints=0 if constraints is None else constraints.n,
+                          noisy_input=bool(noisy_input))
     theta0 = policy.initial_params(prob, np.random.default_rng(seed))
     return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign),
                      exploration, constraints=constraints, risk=float(risk), penalty=penalty,

@@ -3,6 +3,12 @@
 Steps, keeping one joint Gaussian over a growing vector (as the original package):
  1. augment x with [sin, cos] of its angles: joint over y = [x; trig(x)]     (blocks/trig.py)
  2. policy on y[policy_idx]: joint over [y; u], Cov[y, u] = Cov[y, y_pi] C_pi        (policy/)
+    With ``noisy_input`` the policy sees the observed state x + e, e ~ N(0, diag(sn^2 / 2))
+    (sn: the GP's noise std per output; a difference target holds two noisy observations):
+    its input is y_pi of N(m, S + diag(sn^2 / 2)), C_pi that input's, and Cov[y, u] keeps
+    Cov[y, y_pi] of the latent state (exact for the state entries, Cov[x, x + e] = S). The
+    original package's optimiser leaves this out (its propagated.m has it commented out),
+    so the default is off; it penalises policies whose gain amplifies observation noise.
  3. GP on g = [y[policy_idx]; u]: delta = x_{t+1} - x_t, Cov[x, delta] = Cov[x, g] C_gp
  4. x_{t+1} = x_t + delta: mean m + M_delta, covariance S + S_delta + Cov[x,delta] + Cov^T.
 No observation noise is added to the next-state covariance (as in the original package).
@@ -23,18 +29,35 @@ def _extend(m, S, idx, block):
     return ca.vertcat(m, M), ca.vertcat(ca.horzcat(S, q), ca.horzcat(q.T, Sy))
 
 
+def _noisy_policy_input(m, S, trig, pi, obs_var):
+    """Mean (P,) and covariance (P, P) of y[pi] for the observed state x + e,
+    e ~ N(0, diag(obs_var)), x ~ N(m, S); obs_var (D0,)."""
+    D0 = m.shape[0]
+    mn, Sn = _extend(m, S + ca.diag(obs_var), list(range(D0)), trig)
+    return mn[pi], Sn[pi, pi]
+
+
 def step_expr(m, S, pol_data, gp_data, problem, policy, backend: str = "graph",
-              epistemic: bool = False):
+              epistemic: bool = False, noisy_input: bool = False):
     """Symbolic next-state moments m_next (D0,), S_next (D0,D0); with ``epistemic`` also the
     expected posterior variance V (E,) of the GP's latent functions at this step's input
-    distribution (blocks.gp_moments_expr). m (D0,), S (D0,D0); gp_data = [X, beta, iK, hyp]."""
+    distribution (blocks.gp_moments_expr); ``noisy_input``: the policy acts on observations
+    with the GP's noise (module docstring, step 2). m (D0,), S (D0,D0); gp_data = [X, beta,
+    iK, hyp]."""
     D0, D1 = problem.n_state, problem.n_aug
     trig = trig_function(D0, tuple(problem.angle_idx))
     m1, S1 = _extend(m, S, list(range(D0)), lambda mm, ss: trig(mm, ss))
     pi = list(problem.policy_idx)
-    m2, S2 = _extend(m1, S1, pi, lambda mm, ss: policy.moments(mm, ss, pol_data, backend))
-    gi = pi + list(range(D1, D1 + problem.n_actions))
     X, beta, iK, hyp = gp_data
+    if noisy_input:
+        obs_var = ca.exp(2 * hyp[problem.n_gp_in + 1, :].T) / 2
+        Mu, Su, Cu = policy.moments(*_noisy_policy_input(m, S, trig, pi, obs_var), pol_data,
+                                    backend)
+        q = S1[:, pi] @ Cu  # Cov[y, u] through the latent Cov[y, y_pi]
+        m2, S2 = ca.vertcat(m1, Mu), ca.vertcat(ca.horzcat(S1, q), ca.horzcat(q.T, Su))
+    else:
+        m2, S2 = _extend(m1, S1, pi, lambda mm, ss: policy.moments(mm, ss, pol_data, backend))
+    gi = pi + list(range(D1, D1 + problem.n_actions))
     Md, Sd, Cd, *V = gp_moments_expr(m2[gi], S2[gi, gi], X, beta, hyp, iK, backend=backend,
                                      epistemic=epistemic)
     Cxd = S2[:D0, gi] @ Cd  # Cov[x_t, delta]
@@ -50,7 +73,7 @@ def gp_data_symbols(N: int, D: int, E: int):
 
 
 def step_function(problem, policy, N: int, backend: str = "graph",
-                  epistemic: bool = False) -> ca.Function:
+                  epistemic: bool = False, noisy_input: bool = False) -> ca.Function:
     """Function ``propagate_step(m, S, <policy data>, X, beta, iK, hyp) -> (m_next, S_next)``,
     with ``epistemic`` also V (E,), the expected posterior variance of the latent functions
     (step_expr)."""
@@ -59,7 +82,7 @@ def step_function(problem, policy, N: int, backend: str = "graph",
     pol = [ca.MX.sym(n, *shp) for n, shp in zip(policy.data_names, policy.data_shapes(),
                                                    strict=True)]
     gp, gp_names = gp_data_symbols(N, problem.n_gp_in, D0)
-    outs = step_expr(m, S, pol, gp, problem, policy, backend, epistemic)
+    outs = step_expr(m, S, pol, gp, problem, policy, backend, epistemic, noisy_input)
     return ca.Function("propagate_step", [m, S, *pol, *gp], list(outs),
                        ["m", "S", *policy.data_names, *gp_names],
                        ["m_next", "S_next", "V"][:len(outs)])
