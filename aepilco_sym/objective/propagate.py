@@ -29,12 +29,24 @@ def _extend(m, S, idx, block):
     return ca.vertcat(m, M), ca.vertcat(ca.horzcat(S, q), ca.horzcat(q.T, Sy))
 
 
-def _noisy_policy_input(m, S, trig, pi, obs_var):
-    """Mean (P,) and covariance (P, P) of y[pi] for the observed state x + e,
-    e ~ N(0, diag(obs_var)), x ~ N(m, S); obs_var (D0,)."""
-    D0 = m.shape[0]
-    mn, Sn = _extend(m, S + ca.diag(obs_var), list(range(D0)), trig)
-    return mn[pi], Sn[pi, pi]
+def policy_joint(m, S, pol_data, log_sn, problem, policy, backend: str = "graph",
+                 noisy_input: bool = False):
+    """Steps 1-2: the joint Gaussian over [y; u], y = [x; trig(x)]: mean (D1 + U,),
+    covariance (D1 + U, D1 + U). m (D0,), S (D0, D0); log_sn (D0,): the GP's log noise std
+    per output, used with ``noisy_input`` only (the policy then sees y of the observed state
+    x + e, e ~ N(0, diag(sn^2 / 2)), and Cov[y, u] = Cov[y, y_pi] C_pi keeps the latent
+    Cov[y, y_pi]: exact for the state entries, as Cov[x, x + e] = S)."""
+    D0 = problem.n_state
+    trig = trig_function(D0, tuple(problem.angle_idx))
+    state = list(range(D0))
+    m1, S1 = _extend(m, S, state, lambda mm, ss: trig(mm, ss))
+    pi = list(problem.policy_idx)
+    if not noisy_input:
+        return _extend(m1, S1, pi, lambda mm, ss: policy.moments(mm, ss, pol_data, backend))
+    mn, Sn = _extend(m, S + ca.diag(ca.exp(2 * log_sn) / 2), state, lambda mm, ss: trig(mm, ss))
+    Mu, Su, Cu = policy.moments(mn[pi], Sn[pi, pi], pol_data, backend)
+    q = S1[:, pi] @ Cu
+    return ca.vertcat(m1, Mu), ca.vertcat(ca.horzcat(S1, q), ca.horzcat(q.T, Su))
 
 
 def step_expr(m, S, pol_data, gp_data, problem, policy, backend: str = "graph",
@@ -45,18 +57,10 @@ def step_expr(m, S, pol_data, gp_data, problem, policy, backend: str = "graph",
     with the GP's noise (module docstring, step 2). m (D0,), S (D0,D0); gp_data = [X, beta,
     iK, hyp]."""
     D0, D1 = problem.n_state, problem.n_aug
-    trig = trig_function(D0, tuple(problem.angle_idx))
-    m1, S1 = _extend(m, S, list(range(D0)), lambda mm, ss: trig(mm, ss))
-    pi = list(problem.policy_idx)
     X, beta, iK, hyp = gp_data
-    if noisy_input:
-        obs_var = ca.exp(2 * hyp[problem.n_gp_in + 1, :].T) / 2
-        Mu, Su, Cu = policy.moments(*_noisy_policy_input(m, S, trig, pi, obs_var), pol_data,
-                                    backend)
-        q = S1[:, pi] @ Cu  # Cov[y, u] through the latent Cov[y, y_pi]
-        m2, S2 = ca.vertcat(m1, Mu), ca.vertcat(ca.horzcat(S1, q), ca.horzcat(q.T, Su))
-    else:
-        m2, S2 = _extend(m1, S1, pi, lambda mm, ss: policy.moments(mm, ss, pol_data, backend))
+    m2, S2 = policy_joint(m, S, pol_data, hyp[problem.n_gp_in + 1, :].T, problem, policy,
+                          backend, noisy_input)
+    pi = list(problem.policy_idx)
     gi = pi + list(range(D1, D1 + problem.n_actions))
     Md, Sd, Cd, *V = gp_moments_expr(m2[gi], S2[gi, gi], X, beta, hyp, iK, backend=backend,
                                      epistemic=epistemic)

@@ -250,3 +250,9 @@ def test_the_budget_ramp_grows_the_search_with_the_trials():
     x0 = np.full(6, -1.5)
     used = [_search(_Rosenbrock(), x0, cfg, CARTPOLE, k, None).n_iter for k in (1, 3, 4, 9)]
     assert used == [10, 30, 40, 40]
+
+
+def test_noisy_input_is_refused_with_the_generated_c_objective():
+    assert LearnerConfig(noisy_input=True).noisy_input is True
+    with pytest.raises(ValueError, match="noisy_input or c_objective"):
+        LearnerConfig(noisy_input=True, c_objective=True)

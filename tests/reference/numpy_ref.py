@@ -320,13 +320,15 @@ def _as_policy(policy, problem) -> Callable:
     return pol
 
 
-def propagate(m, S, problem, gp: dict, policy):
+def propagate(m, S, problem, gp: dict, policy, obs_var=None):
     """One step of moment matching, x_t ~ N(m, S) -> x_{t+1} ~ N(M, S_next).
 
     m (D0,), S (D0, D0); gp = dict(X (N, D), beta (N, E), iK (E, N, N), hyp (D+2, E)) of the
     dynamics GP on inputs [y[policy_idx]; u] with targets x_{t+1} - x_t; policy is a callable
     (m_p (P,), S_p (P, P)) -> (M_u, S_u, C_u) or a dict(centres, targets, log_ls) of the RBF
-    policy. Returns M (D0,), S_next (D0, D0). No observation noise anywhere.
+    policy. Returns M (D0,), S_next (D0, D0). obs_var (D0,): the policy acts on x + e,
+    e ~ N(0, diag(obs_var)); its input is then y_pi of N(m, S + diag(obs_var)), and Cov[y, u]
+    uses the latent Cov[y, y_pi]. None: no observation noise anywhere.
     """
     m, S = _vec(m), _sym(S)
     D0, D1 = problem.n_state, problem.n_aug
@@ -335,7 +337,8 @@ def propagate(m, S, problem, gp: dict, policy):
     # (a) augment: joint over [x; trig]
     M1, S1 = augment_moments(m, S, problem)
     # (b) policy on y[pi]; Cov[y, u] = Cov[y, y_pi] C_u
-    Mu, Su, Cu = _as_policy(policy, problem)(M1[pi], S1[np.ix_(pi, pi)])
+    Mn, Sn = (M1, S1) if obs_var is None else augment_moments(m, S + np.diag(obs_var), problem)
+    Mu, Su, Cu = _as_policy(policy, problem)(Mn[pi], Sn[np.ix_(pi, pi)])
     Syu = S1[:, pi] @ Cu
     M2 = np.concatenate([M1, Mu])
     S2 = np.block([[S1, Syu], [Syu.T, Su]])
@@ -384,6 +387,7 @@ def rollout_cost(
     H: int | None = None,
     alpha: float = 0.0,
     n_centres: int | None = None,
+    noisy_input: bool = False,
 ) -> dict:
     """Long-term prediction over H steps and the objective J.
 
@@ -394,6 +398,8 @@ def rollout_cost(
 
     Returns a dict with J = sum_t E[c_t] - alpha sum_t ln|Sigma_t| (alpha > 0 rewards
     entropy), cost_mean (H,), cost_var (H,), logdet (H,), M (H, D0), Sigma (H, D0, D0).
+    ``noisy_input``: the policy acts on observations with noise variance sn^2 / 2 per state
+    (sn: the GP's noise std per output).
     """
     m = problem.m0 if m0 is None else _vec(m0)
     S = problem.S0 if S0 is None else _sym(S0)
@@ -414,8 +420,9 @@ def rollout_cost(
     D0 = problem.n_state
     out_M, out_S = np.empty((H, D0)), np.empty((H, D0, D0))
     cm, cv, ld = np.empty(H), np.empty(H), np.empty(H)
+    obs_var = np.exp(2 * np.asarray(gp["hyp"])[-1]) / 2 if noisy_input else None
     for t in range(H):
-        m, S = propagate(m, S, problem, gp, policy)
+        m, S = propagate(m, S, problem, gp, policy, obs_var)
         out_M[t], out_S[t] = m, S
         cm[t], cv[t], _ = sat_cost(*augment_moments(m, S, problem), Qc, z, widths)
         ld[t] = logdet_psd(S)
