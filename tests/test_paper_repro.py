@@ -233,6 +233,21 @@ def test_the_budget_comparison_pairs_seeds_and_counts_failures_as_budget_plus_on
     assert row.startswith("| double_pendulum | 3 | 3 / 2 | 10 / 11 | 1 / 1 / 1 |")
 
 
+def test_the_comparison_shows_the_final_policies_robustness():
+    from dataclasses import replace
+
+    from paper_repro.report.variants import compare
+    ref = [replace(_row("cartpole", s, 3), final_eval=f) for s, f in enumerate([0.9, 0.75, 0.95])]
+    noisy = [replace(_row("cartpole", s, 4), final_eval=f)
+             for s, f in enumerate([1.0, 0.97, None])]
+    lines = compare({"reference-noisy": noisy, "reference": ref},
+                    ("reference-noisy", "reference"))
+    assert "final policies, share of 100 start states (noisy / 150)" in lines[4]
+    row = next(ln for ln in lines if ln.startswith("| cartpole"))
+    # seed 2 has no evaluation in noisy: its median is over the two that have one
+    assert row.endswith("| 98% [98, 99] / 90% [82, 92] |")
+
+
 def test_cpu_seconds_per_trial_name_the_runs_that_recorded_them():
     from paper_repro.report.stats import _median_of
     assert _median_of([1.0, 3.0]) == "2.0"

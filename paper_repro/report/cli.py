@@ -25,8 +25,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m paper_repro.report")
     ap.add_argument("--runs", type=Path, default=DEFAULT_OUT)
     ap.add_argument("--variant", nargs="+",
-                    default=["reference", "paper", "paper-gpstop", "reference-ramp"],
-                    help="one or more of paper, reference, paper-gpstop, reference-ramp, quick")
+                    default=["reference", "paper", "paper-gpstop", "reference-ramp",
+                             "reference-noisy"],
+                    help="one or more of paper, reference, paper-gpstop, reference-ramp, "
+                    "reference-noisy, quick")
     ap.add_argument("--results", type=Path, default=RESULTS)
     ap.add_argument("--markdown", type=Path, default=MARKDOWN)
     a = ap.parse_args(argv)

@@ -1,6 +1,7 @@
-"""The line-search budgets compared on the seeds both variants ran, PILCO only: `reference`
-(150 line searches, the learner's default) against `paper` (the paper's budgets), and
-`reference-ramp` (150 reached over the first trials) against each of them."""
+"""PILCO's settings compared on the seeds both variants ran: `reference` (150 line searches,
+the learner's default) against `paper` (the paper's budgets), `reference-ramp` (150 reached
+over the first trials) against each of them, and `reference-noisy` (the policy predicted on
+noisy observations) against `reference`."""
 
 from __future__ import annotations
 
@@ -11,11 +12,24 @@ from .rows import RunRow
 from .stats import paired_trials
 
 #: the variants compared, (new, old), and how the table names each
-PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"))
-LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp"}
+PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"),
+         ("reference-noisy", "reference"))
+LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
+          "reference-noisy": "noisy"}
 TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-ramp": f"`reference-ramp` (150 reached over the first {BUDGET_RAMP} "
-                            "trials)"}
+                            "trials)",
+          "reference-noisy": "`reference-noisy` (150, the policy predicted on noisy "
+                             "observations)"}
+
+
+def _final(runs: list[RunRow]) -> str:
+    """Median [IQR] share of 100 start states the final policies solve, or '-'."""
+    x = [100 * r.final_eval for r in runs if r.final_eval is not None]
+    if not x:
+        return "-"
+    q1, q2, q3 = np.percentile(x, [25, 50, 75])
+    return f"{q2:.0f}% [{q1:.0f}, {q3:.0f}]"
 
 
 def compare(rows: dict[str, list[RunRow]], pair: tuple[str, str] = PAIRS[0]) -> list[str]:
@@ -37,19 +51,22 @@ def compare(rows: dict[str, list[RunRow]], pair: tuple[str, str] = PAIRS[0]) -> 
         d = a - b
         solved = [sum(x[system][s].trials_to_success is not None for s in seeds)
                   for x in (new, old)]
+        final = [_final([x[system][s] for s in seeds]) for x in (new, old)]
         lines.append(f"| {system} | {len(seeds)} | {solved[0]} / {solved[1]} | "
                      f"{np.median(a):g} / {np.median(b):g} | {int(np.sum(d < 0))} / "
-                     f"{int(np.sum(d > 0))} / {int(np.sum(d == 0))} | {p:.2g} |")
+                     f"{int(np.sum(d > 0))} / {int(np.sum(d == 0))} | {p:.2g} | "
+                     f"{final[0]} / {final[1]} |")
     if not lines:
         return []
     n, o = (LABELS.get(v, v) for v in pair)
-    return [f"## PILCO's line-search budget: {TITLES.get(pair[0], pair[0])} against "
+    return [f"## PILCO's settings: {TITLES.get(pair[0], pair[0])} against "
             f"{TITLES.get(pair[1], pair[1])}", "",
             "Paired seeds complete in both variants; trials to success with failures counted "
             "as the trial budget + 1.", "",
             f"| system | seeds | solved ({n} / {o}) | median trials ({n} / {o}) | "
-            f"seeds where {n} needed fewer / more / the same | paired Wilcoxon p |",
-            "|---|---|---|---|---|---|", *lines, ""]
+            f"seeds where {n} needed fewer / more / the same | paired Wilcoxon p | "
+            f"final policies, share of 100 start states ({n} / {o}) |",
+            "|---|---|---|---|---|---|---|", *lines, ""]
 
 
 def compare_all(rows: dict[str, list[RunRow]]) -> list[str]:
