@@ -85,7 +85,8 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: (LearnerConfig.budget_ramp), compared on paired seeds against both.
 #: reference-noisy: the reference with the policy predicted on noisy observations
 #: (LearnerConfig.noisy_input), compared on paired seeds against `reference`.
-VARIANTS = ("paper", "reference", "paper-gpstop", "reference-ramp", "reference-noisy")
+#: (in the order the report writes their sections)
+VARIANTS = ("reference", "paper", "paper-gpstop", "reference-ramp", "reference-noisy")
 #: ours: trial 1 searches ceil(150 / 8) = 19 line searches (about the paper's 20 on the
 #: double pendulum), trial k 19 k, the whole 150 from trial 8 on
 BUDGET_RAMP = 8

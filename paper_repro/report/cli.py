@@ -10,6 +10,7 @@ import os
 from dataclasses import asdict
 from pathlib import Path
 
+from ..configs import VARIANTS
 from ..run import DEFAULT_OUT
 from .figures import figures
 from .markdown import HEADER, markdown
@@ -24,11 +25,8 @@ MARKDOWN = Path(__file__).parent.parent.parent / "REPRODUCTION.md"
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m paper_repro.report")
     ap.add_argument("--runs", type=Path, default=DEFAULT_OUT)
-    ap.add_argument("--variant", nargs="+",
-                    default=["reference", "paper", "paper-gpstop", "reference-ramp",
-                             "reference-noisy"],
-                    help="one or more of paper, reference, paper-gpstop, reference-ramp, "
-                    "reference-noisy, quick")
+    ap.add_argument("--variant", nargs="+", default=list(VARIANTS),
+                    help=f"one or more of {', '.join(VARIANTS)}, quick")
     ap.add_argument("--results", type=Path, default=RESULTS)
     ap.add_argument("--markdown", type=Path, default=MARKDOWN)
     a = ap.parse_args(argv)

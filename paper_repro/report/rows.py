@@ -46,9 +46,9 @@ class RunRow:
     search_evals: tuple[int, ...]  # per trial: objective evaluations of the policy search
     search_failed: tuple[int | None, ...]  # per trial: non-finite probes; None: not recorded
     final_eval: float | None = None  # share of start states the final policy solves
+    # (eval.json of the last trial, aepilco eval); None: not evaluated
     cpu_per_trial: float | None = None  # mean CPU seconds per controlled trial (all threads);
     # None where a trial did not record it
-    # (eval.json of the last trial, aepilco eval); None: not evaluated
     exploration: str = "paper"  # the term alpha weighs (LearnerConfig.exploration)
     sum_info: tuple[float, ...] = ()  # per trial: sum_t I_t (runs that recorded it)
     explore: tuple[float, ...] = ()  # per trial: J's exploration part, alpha x the term
