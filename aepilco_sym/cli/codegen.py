@@ -27,6 +27,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     ob.add_argument("--horizon", type=int_at_least("--horizon"), default=None)
     ob.add_argument("--literal-sign", action="store_true",
                     help="Eq. 12's printed sign (alpha > 0 penalises entropy)")
+    ob.add_argument("--noisy-input", action="store_true",
+                    help="predict the policy acting on noisy observations (as `aepilco run "
+                    "--noisy-input`)")
     ob.add_argument("--backend", choices=CODEGEN_BACKENDS, default="compiled",
                     help="compiled: the fused C moment-matching block (fast); graph: the "
                     "pure CasADi graph")
@@ -61,7 +64,7 @@ def cmd_codegen(args, ap: argparse.ArgumentParser) -> int:
 def _objective(args) -> int:
     gen = generate_objective(load_problem(args.system), args.N, n_centres=args.n_centres,
                              H=args.horizon, literal_sign=args.literal_sign,
-                             backend=args.backend)
+                             backend=args.backend, noisy_input=args.noisy_input)
     for p in gen.write(args.out):
         print(p)
     if args.compile:

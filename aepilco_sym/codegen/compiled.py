@@ -1,9 +1,9 @@
 """An objective's J and dJ/dtheta through its generated, compiled C (objective_c.py).
 
-The library is compiled once per shape (N, H, policy, sign, backend, flags) into the package's
-cache (native/build.py: file name = shapes + hash of sources, flags, compiler, CPU), loaded
-with ``casadi.external``, and kept loaded for the process (``compiled_value_grad``), so later
-trials and processes only load it.
+The library is compiled once per shape (N, H, policy, sign, noisy input, backend, flags) into
+the package's cache (native/build.py: file name = shapes + hash of sources, flags, compiler,
+CPU), loaded with ``casadi.external``, and kept loaded for the process
+(``compiled_value_grad``), so later trials and processes only load it.
 """
 
 from __future__ import annotations
@@ -18,19 +18,22 @@ from ..problems.base import Problem
 from ..util.validate import as_array
 from .objective_c import DEFAULT_FLAGS, generate_objective
 
-#: Loaded libraries of this process: (problem, policy, N, H, sign, backend, flags) -> Function.
+#: Loaded libraries of this process: (problem, policy, N, H, sign, noisy input, backend, flags)
+#: -> (Function, library).
 _LOADED: dict = {}
 
 
 def compiled_value_grad(problem: Problem, policy, N: int, H: int, *, literal_sign: bool,
-                        backend: str = "compiled", flags: tuple[str, ...] | None = None
-                        ) -> tuple[ca.Function, Path]:
+                        backend: str = "compiled", flags: tuple[str, ...] | None = None,
+                        noisy_input: bool = False) -> tuple[ca.Function, Path]:
     """Loaded compiled (J, dJ/dtheta) Function and its library; compiled once per shape."""
     flags = DEFAULT_FLAGS[backend] if flags is None else tuple(flags)
-    key = (problem, policy, int(N), int(H), bool(literal_sign), backend, flags)
+    key = (problem, policy, int(N), int(H), bool(literal_sign), bool(noisy_input), backend,
+           flags)
     if key not in _LOADED:
         gen = generate_objective(problem, int(N), policy=policy, H=int(H),
-                                 literal_sign=literal_sign, backend=backend)
+                                 literal_sign=literal_sign, backend=backend,
+                                 noisy_input=bool(noisy_input))
         so = cached_library(gen.name, gen.sources(flags))
         _LOADED[key] = (ca.external(gen.name, str(so)), so)
     return _LOADED[key]
@@ -59,7 +62,8 @@ class CompiledObjective:
     """An objective.Objective's J and dJ/dtheta through generated, compiled C.
 
     Same ``value_and_grad(theta)`` / ``n_params`` / ``initial_params()`` as Objective; other
-    attributes (breakdown, policy, gp, functions, ...) are the wrapped objective's.
+    attributes (breakdown, policy, gp, functions, ...) are the wrapped objective's. The C is
+    generated for the objective's sign and ``noisy_input``.
     """
 
     def __init__(self, objective, *, backend: str = "compiled",
@@ -71,7 +75,8 @@ class CompiledObjective:
         self.flags = DEFAULT_FLAGS[backend] if flags is None else tuple(flags)
         self.function, self.library = compiled_value_grad(
             objective.problem, objective.policy, objective.gp.N, objective.H,
-            literal_sign=self.literal_sign, backend=backend, flags=self.flags)
+            literal_sign=self.literal_sign, backend=backend, flags=self.flags,
+            noisy_input=objective.noisy_input)
         self._data = objective.data_args()
 
     @property

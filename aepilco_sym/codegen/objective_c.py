@@ -2,7 +2,9 @@
 
 ``generate_objective`` writes C for ``(theta, m0, S0, X, beta, iK, hyp, Cc, z, alpha) ->
 (J, dJ/dtheta)`` (objective.INPUT_NAMES; CasADi's dense column-major layout, see the .json
-written next to it). The graph is built with the horizon as call nodes
+written next to it), optionally with the policy predicted on noisy observations
+(``noisy_input``, objective/propagate.py; the noise is read from hyp, so the inputs are the
+same). The graph is built with the horizon as call nodes
 (``horizon_mode="call"``): one step Function and its adjoint are generated once instead of H
 inlined copies (40x less C; inlined code at N = 50 took ~10 min to compile). Two backends:
 
@@ -81,11 +83,11 @@ class GeneratedObjective:
 
 
 def objective_name(problem: Problem, policy, N: int, H: int, literal_sign: bool,
-                   backend: str) -> str:
-    """C identifier for an objective of these shapes."""
+                   backend: str, noisy_input: bool = False) -> str:
+    """C identifier for an objective of these shapes and options."""
     pol = f"nc{policy.nc}" if isinstance(policy, RBFPolicy) else f"lin{policy.n_params}"
     return (f"aepilco_obj_{problem.name}_N{N}_H{H}_{pol}_{backend}"
-            f"{'_lit' if literal_sign else ''}")
+            f"{'_lit' if literal_sign else ''}{'_noisy' if noisy_input else ''}")
 
 
 def _blocks_called(problem: Problem, policy, N: int) -> list[tuple[int, int, int, bool]]:
@@ -99,26 +101,27 @@ def _blocks_called(problem: Problem, policy, N: int) -> list[tuple[int, int, int
 
 def value_grad_function(problem: Problem, policy, N: int, H: int, *,
                         literal_sign: bool = False, backend: str = "compiled",
-                        name: str | None = None) -> ca.Function:
+                        noisy_input: bool = False, name: str | None = None) -> ca.Function:
     """The (J, dJ/dtheta) Function to generate (horizon as call nodes; see module doc)."""
     if backend not in CODEGEN_BACKENDS:
         raise ValueError(f"backend must be one of {CODEGEN_BACKENDS}, got {backend!r}")
     fns = build_objective(problem, policy, N, H, backend=backend, horizon_mode="call",
-                          literal_sign=literal_sign)
+                          literal_sign=literal_sign, noisy_input=bool(noisy_input))
     vg = fns.value_grad
     ins = vg.mx_in()
-    name = name or objective_name(problem, policy, N, H, literal_sign, backend)
+    name = name or objective_name(problem, policy, N, H, literal_sign, backend, noisy_input)
     return ca.Function(name, ins, vg.call(ins), list(INPUT_NAMES), ["J", "dJ_dtheta"])
 
 
 def _layout(problem: Problem, policy, N: int, H: int, literal_sign: bool, fn: ca.Function,
-            backend: str, name: str) -> dict:
+            backend: str, name: str, noisy_input: bool) -> dict:
     ins = [{"name": fn.name_in(i), "shape": [fn.size1_in(i), fn.size2_in(i)]}
            for i in range(fn.n_in())]
     outs = [{"name": fn.name_out(i), "shape": [fn.size1_out(i), fn.size2_out(i)]}
             for i in range(fn.n_out())]
     return {"function": name, "problem": problem.name, "N": N, "H": H,
             "n_params": policy.n_params, "literal_sign": literal_sign, "backend": backend,
+            "noisy_input": noisy_input,
             "signature": f"int {name}(const double** arg, double** res, long long int* iw, "
                          f"double* w, int mem); work sizes from {name}_work()",
             "storage": "dense, column-major (Fortran order); iK (N, N*E) = [iK_1 ... iK_E]",
@@ -129,17 +132,20 @@ def _layout(problem: Problem, policy, N: int, H: int, literal_sign: bool, fn: ca
 
 def generate_objective(problem: Problem, N: int, *, policy=None, n_centres: int | None = None,
                        H: int | None = None, literal_sign: bool = False,
-                       backend: str = "compiled") -> GeneratedObjective:
-    """C sources of J and dJ/dtheta for ``problem`` with N GP points (or inducing inputs)."""
+                       backend: str = "compiled", noisy_input: bool = False
+                       ) -> GeneratedObjective:
+    """C sources of J and dJ/dtheta for ``problem`` with N GP points (or inducing inputs);
+    ``noisy_input``: the policy predicted on noisy observations (objective/propagate.py)."""
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem, got {problem!r}")
     N = integer(N, "N")
     H = problem.horizon if H is None else integer(H, "H")
     if policy is None:
         policy = RBFPolicy.for_problem(problem, n_centres)
-    name = objective_name(problem, policy, N, H, literal_sign, backend)
+    noisy_input = bool(noisy_input)
+    name = objective_name(problem, policy, N, H, literal_sign, backend, noisy_input)
     fn = value_grad_function(problem, policy, N, H, literal_sign=literal_sign,
-                             backend=backend, name=name)
+                             backend=backend, noisy_input=noisy_input, name=name)
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
         cg.add(fn)
@@ -157,4 +163,5 @@ def generate_objective(problem: Problem, N: int, *, policy=None, n_centres: int 
     elif "gpblock_" in src:
         raise RuntimeError("graph objective unexpectedly calls an external block")
     return GeneratedObjective(name, src, hdr, blocks,
-                              _layout(problem, policy, N, H, literal_sign, fn, backend, name))
+                              _layout(problem, policy, N, H, literal_sign, fn, backend, name,
+                                      noisy_input))

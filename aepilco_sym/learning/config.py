@@ -219,9 +219,6 @@ class LearnerConfig:
             raise ValueError(f"penalty_weight must be >= 0, got {self.penalty_weight}")
         if self.c_objective and self.constraints:
             raise ValueError("c_objective: the generated C objective has no constraints")
-        if self.c_objective and self.noisy_input:
-            raise ValueError("c_objective: the generated C objective predicts the policy on "
-                             "the latent state; drop noisy_input or c_objective")
 
     def constraint_set(self, problem: Problem) -> ConstraintSet | None:
         """The run's constraints resolved against ``problem`` (None when there are none);

@@ -65,6 +65,8 @@ class Objective:
     penalty: float = 0.0
     #: the rows IPOPT sees (objective/constraints.py: 'step' or 'smooth')
     constraint_form: str = "step"
+    #: the policy predicted on noisy observations (objective/propagate.py, step 2)
+    noisy_input: bool = False
     _data: list = field(default_factory=list, repr=False)
     _con: list = field(default_factory=list, repr=False)
 
@@ -272,4 +274,4 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     theta0 = policy.initial_params(prob, np.random.default_rng(seed))
     return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign),
                      exploration, constraints=constraints, risk=float(risk), penalty=penalty,
-                     constraint_form=constraint_form)
+                     constraint_form=constraint_form, noisy_input=bool(noisy_input))

@@ -91,6 +91,23 @@ def test_literal_sign_is_read_off_the_objective():
     assert abs(default.value(th) - J) > 1e-3  # the sign matters, so the check can fail
 
 
+@pytest.mark.parametrize("backend", ["graph", "compiled"])
+def test_noisy_input_objective_is_generated_as_it_runs_in_process(backend):
+    obj = small_objective(backend=backend, noisy_input=True)
+    co = codegen.CompiledObjective(obj, backend=backend)
+    assert co.library.name.startswith(f"aepilco_obj_cartpole_N{N_SMALL}_H8_nc6_{backend}_noisy")
+    plain = codegen.CompiledObjective(small_objective(backend=backend), backend=backend)
+    for th in thetas(obj):
+        J, g = obj.value_and_grad(th)
+        Jc, gc = co.value_and_grad(th)
+        assert abs(Jc - J) <= 1e-10 * abs(J) and rel(gc, g) <= 1e-10
+        # the noise enters: the plain generated objective differs, so the check can fail
+        assert abs(plain.value(th) - J) > 1e-6 * abs(J)
+    gen = codegen.generate_objective(CARTPOLE, N_SMALL, n_centres=6, H=8, backend=backend,
+                                     noisy_input=True)
+    assert gen.layout["noisy_input"] is True and gen.name.endswith("_noisy")
+
+
 def _needed(so) -> set[str]:
     out = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True).stdout
     return set(re.findall(r"Shared library: \[([^\]]+)\]", out))

@@ -252,7 +252,6 @@ def test_the_budget_ramp_grows_the_search_with_the_trials():
     assert used == [10, 30, 40, 40]
 
 
-def test_noisy_input_is_refused_with_the_generated_c_objective():
-    assert LearnerConfig(noisy_input=True).noisy_input is True
-    with pytest.raises(ValueError, match="noisy_input or c_objective"):
-        LearnerConfig(noisy_input=True, c_objective=True)
+def test_noisy_input_goes_with_the_generated_c_objective():
+    cfg = LearnerConfig(noisy_input=True, c_objective=True)
+    assert cfg.noisy_input is True and cfg.c_objective is True
