@@ -66,8 +66,10 @@ def test_compiled_objective_matches_in_process(backend, inproc):
 
 
 def test_compiled_objective_reused_per_shape_and_data_are_inputs():
-    a = codegen.CompiledObjective(small_objective(seed=0))
-    b_obj = small_objective(seed=5)  # other data, same shapes
+    # in-process on the same block as the generated C: the comparison is of the data's path,
+    # not of libm's exp against the block's (tests/native compares those)
+    a = codegen.CompiledObjective(small_objective(seed=0, backend="compiled"))
+    b_obj = small_objective(seed=5, backend="compiled")  # other data, same shapes
     b = codegen.CompiledObjective(b_obj)
     assert b.function is a.function  # compiled once per shape
     th = b_obj.initial_params()

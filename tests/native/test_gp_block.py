@@ -3,6 +3,7 @@ gp_moments_expr, and the shipped C sources on their own."""
 
 from __future__ import annotations
 
+import ctypes
 import subprocess
 from importlib import resources
 
@@ -234,3 +235,34 @@ def test_the_kernel_exp_keeps_nan_and_the_zero_below_underflow():
     far[7] = np.full(P, 3000.0)  # ln|G| = 3000: every exponent below -1400
     _, _, s3, t3 = (np.array(o) for o in f(*far))
     assert np.all(s3 == 0.0) and np.all(t3 == 0.0)
+
+
+def test_the_kernel_exp_is_within_one_ulp_of_libm(tmp_path):
+    """exp_ (the sweeps' polynomial exp), built with the block's flags, against libm's scalar
+    exp (a file of its own without -ffast-math, which would vectorise it through libmvec, a
+    few ulp off) at 2e5 points of [-708, 709] and at the ends of its reduction interval."""
+    from aepilco_sym.native.build import CSource, compile_shared
+    from aepilco_sym.native.gp_block import BLOCK_FLAGS, block_source
+
+    fast = block_source(4, 2, 1, True, "blk_exp") + (
+        "\nvoid exp_fast(const double* x, double* y, long n) {\n"
+        "  for (long i = 0; i < n; ++i) y[i] = exp_(x[i]);\n}\n")
+    ref = ("#include <math.h>\nvoid exp_ref(const double* x, double* y, long n) {\n"
+           "  for (long i = 0; i < n; ++i) y[i] = exp(x[i]);\n}\n")
+    so = compile_shared([CSource("blk_exp.c", fast, BLOCK_FLAGS),
+                         CSource("exp_ref.c", ref, ("-O2",))], tmp_path / "blk_exp.so")
+    lib = ctypes.CDLL(str(so))
+    rng = np.random.default_rng(0)
+    ln2 = np.log(2.0)
+    ends = np.concatenate([k * ln2 + np.array([-0.5, 0.5]) * ln2 for k in range(-20, 21)])
+    x = np.concatenate([rng.uniform(-708, 709, 100_000), rng.uniform(-5, 5, 100_000), ends,
+                        np.nextafter(ends, np.inf), np.nextafter(ends, -np.inf)])
+    ptr = ctypes.POINTER(ctypes.c_double)
+    out = {}
+    for name in ("exp_fast", "exp_ref"):
+        out[name] = np.empty_like(x)
+        getattr(lib, name)(x.ctypes.data_as(ptr), out[name].ctypes.data_as(ptr),
+                           ctypes.c_long(len(x)))
+    ulps = np.abs(out["exp_fast"] - out["exp_ref"]) / np.spacing(out["exp_ref"])
+    assert ulps.max() <= 1.0, (ulps.max(), x[np.argmax(ulps)])
+    assert np.mean(ulps > 0) < 0.2  # mostly the same double as libm

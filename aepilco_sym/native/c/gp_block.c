@@ -130,7 +130,10 @@ static void rowdot_half(const double* restrict A, const double* restrict Z,
 /* exp for the N x N sweeps, inlined: a call to the vector library's exp clobbers every
    vector register, so the sweeps' accumulators were spilled and reloaded around each call.
    exp(x) = 2^n p(r), n = rint(x / ln 2), r = x - n ln 2 (two fma steps, |r| <= ln2 / 2),
-   p the degree-13 Taylor polynomial (truncation 4e-18); within 1 ulp of libm's exp. Below
+   p the degree-11 polynomial interpolating exp at the 12 Chebyshev nodes of [-ln2/2, ln2/2]
+   (coefficients from bench/results/gp-block/exp_poly.py; relative error 1.7e-17 with the
+   coefficients rounded to double, against 4e-18 for the degree-13 Taylor polynomial it
+   replaced, two fma fewer); within 1 ulp of libm's exp. Below
    -708 it returns 0 (libm: a denormal down to -745, an absolute difference below 4e-308), so
    that far-apart points give exact zeros, as before, and no denormal products; above 709,
    inf; a NaN stays NaN (tested by its bits: -ffast-math lets the compiler assume x == x). */
@@ -140,12 +143,15 @@ static inline double exp_(double x0) {
   const double n = __builtin_rint(x * 1.4426950408889634074);
   double r = fma(-n, 6.93147180369123816490e-01, x);  /* ln 2 = hi + lo, n hi exact */
   r = fma(-n, 1.90821492927058770002e-10, r);
-  double p = 1.0 / 6227020800.0;
-  static const double c[13] = {1.0 / 479001600.0, 1.0 / 39916800.0, 1.0 / 3628800.0,
-                               1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0,
-                               1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0};
+  /* c_11 .. c_0 of the interpolant, highest first (Horner) */
+  static const double c[12] = {2.5110037605963777e-08, 2.763263963904103e-07,
+                               2.755724091857897e-06, 2.4801485482328494e-05,
+                               0.00019841269890047113, 0.0013888888952314775,
+                               0.008333333333319601, 0.0416666666664881,
+                               0.1666666666666668, 0.5000000000000019, 1.0, 1.0};
+  double p = c[0];
 #pragma GCC unroll 16
-  for (int k = 0; k < 13; ++k) p = fma(p, r, c[k]);
+  for (int k = 1; k < 12; ++k) p = fma(p, r, c[k]);
   uint64_t bits, xb;
   memcpy(&bits, &p, sizeof bits);
   bits += (uint64_t)(int64_t)n << 52;  /* times 2^n: n within the exponent's range after the
