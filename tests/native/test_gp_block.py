@@ -246,7 +246,9 @@ def test_the_kernel_exp_is_within_one_ulp_of_libm(tmp_path):
 
     fast = block_source(4, 2, 1, True, "blk_exp") + (
         "\nvoid exp_fast(const double* x, double* y, long n) {\n"
-        "  for (long i = 0; i < n; ++i) y[i] = exp_(x[i]);\n}\n")
+        "  for (long i = 0; i < n; ++i) y[i] = exp_(x[i]);\n}\n"
+        "void exp_nocheck(const double* x, double* y, long n) {\n"
+        "  for (long i = 0; i < n; ++i) y[i] = exp_core(x[i]);\n}\n")
     ref = ("#include <math.h>\nvoid exp_ref(const double* x, double* y, long n) {\n"
            "  for (long i = 0; i < n; ++i) y[i] = exp(x[i]);\n}\n")
     so = compile_shared([CSource("blk_exp.c", fast, BLOCK_FLAGS),
@@ -259,10 +261,64 @@ def test_the_kernel_exp_is_within_one_ulp_of_libm(tmp_path):
                         np.nextafter(ends, np.inf), np.nextafter(ends, -np.inf)])
     ptr = ctypes.POINTER(ctypes.c_double)
     out = {}
-    for name in ("exp_fast", "exp_ref"):
+    for name in ("exp_fast", "exp_ref", "exp_nocheck"):
         out[name] = np.empty_like(x)
         getattr(lib, name)(x.ctypes.data_as(ptr), out[name].ctypes.data_as(ptr),
                            ctypes.c_long(len(x)))
     ulps = np.abs(out["exp_fast"] - out["exp_ref"]) / np.spacing(out["exp_ref"])
     assert ulps.max() <= 1.0, (ulps.max(), x[np.argmax(ulps)])
     assert np.mean(ulps > 0) < 0.2  # mostly the same double as libm
+    inside = np.abs(x) <= 700  # where the sweeps may take exp_core: the same doubles
+    assert np.array_equal(out["exp_nocheck"][inside], out["exp_fast"][inside])
+
+
+def _s_reference(X, m, hyp, T, ldG, beta):
+    """s_k = beta_a^T Q_ab beta_b in numpy, Q_ij = exp(x_ij) with exp_'s ends (0 below -708,
+    inf above 709): x_ij = lk_a,i + lk_b,j - ldG_k / 2 + (za_i + zb_j) Ts (za_i + zb_j)^T / 2,
+    za = (X - m) / ell_a^2, lk_a = 2 ln sf_a - sum (X - m)^2 / ell_a^2 / 2 (gp_block.c)."""
+    D, E = X.shape[1], beta.shape[1]
+    nu = X - m
+    z = [nu * np.exp(-2 * hyp[:D, a]) for a in range(E)]
+    lk = [2 * hyp[D, a] - 0.5 * np.sum(nu * z[a], axis=1) for a in range(E)]
+    out, k = [], 0
+    for a in range(E):
+        for b in range(a, E):
+            Ts = T[:, k * D:(k + 1) * D]
+            Ts = (Ts + Ts.T) / 2
+            zz = z[a][:, None, :] + z[b][None, :, :]
+            x = lk[a][:, None] + lk[b][None, :] - ldG[k] / 2 + 0.5 * np.einsum(
+                "ijd,de,ije->ij", zz, Ts, zz)
+            with np.errstate(over="ignore", invalid="ignore"):
+                Q = np.where(x < -708, 0.0, np.exp(x))
+                out.append(beta[:, a] @ Q @ beta[:, b])
+            k += 1
+    return np.array(out)
+
+
+@pytest.mark.parametrize("shift", [0.0, 1380.0, 1410.0, 1440.0, 3000.0, -1380.0, -1425.0,
+                                   -1450.0])
+def test_the_sweeps_skip_exps_checks_only_inside_the_range(shift):
+    """The sweeps take exp_core, exp_ without its checks, only where their bounds put every
+    exponent inside [-700, 700]: ln|G| shifted so that the exponents lie inside, straddle
+    -708, lie below it, or straddle 709 gives the reference's s each time (a pass that took
+    exp_core at an exponent below -708 would give a garbage power of 2, not 0)."""
+    N, D, E = 40, 3, 2
+    rng = np.random.default_rng(11)
+    gp = random_gp(rng, N, D, E)
+    P = E * (E + 1) // 2
+    A = rng.standard_normal((D, D))
+    T = np.hstack([0.2 * (A @ A.T) + 0.1 * rng.standard_normal((D, D)) for _ in range(P)])
+    ldG = np.full(P, shift) + 0.1 * rng.standard_normal(P)
+    m = gp.X.mean(0)
+    f = gp_block_compiled(N, D, E, True)
+    args = [gp.X, m, gp.beta, gp.hyp, np.hstack([0.5 * np.eye(D)] * E), np.ones(E), T, ldG,
+            gp.iK_stacked()]
+    s = np.array(f(*args)[2]).ravel()
+    ref = _s_reference(gp.X, m, gp.hyp, T, ldG, gp.beta)
+    keep = np.isfinite(ref)  # exponents above 709 give inf, and inf - inf in the sums NaN
+    assert np.all(~np.isfinite(s[~keep]))
+    assert np.all(keep) == (shift > -1400)  # the cases are what they say
+    if keep.any():  # round-off relative to the sum of |terms| (the sums cancel)
+        terms = _s_reference(gp.X, m, gp.hyp, T, ldG, np.full_like(gp.beta,
+                                                                    np.abs(gp.beta).max()))
+        assert np.all(np.abs(s[keep] - ref[keep]) <= 1e-12 * terms[keep] + 1e-300), (s, ref)

@@ -138,8 +138,8 @@ static void rowdot_half(const double* restrict A, const double* restrict Z,
    that far-apart points give exact zeros, as before, and no denormal products; above 709,
    inf; a NaN stays NaN (tested by its bits: -ffast-math lets the compiler assume x == x). */
 static const union { uint64_t u; double d; } EXP_INF = {0x7ff0000000000000ULL};
-static inline double exp_(double x0) {
-  const double x = fmin(fmax(x0, -708.0), 709.0);  /* keeps 2^n a normal number */
+/* 2^n p(r) for x in [-708, 709] (2^n a normal number); no checks */
+static inline __attribute__((always_inline)) double exp_core(double x) {
   const double n = __builtin_rint(x * 1.4426950408889634074);
   double r = fma(-n, 6.93147180369123816490e-01, x);  /* ln 2 = hi + lo, n hi exact */
   r = fma(-n, 1.90821492927058770002e-10, r);
@@ -152,11 +152,16 @@ static inline double exp_(double x0) {
   double p = c[0];
 #pragma GCC unroll 16
   for (int k = 1; k < 12; ++k) p = fma(p, r, c[k]);
-  uint64_t bits, xb;
+  uint64_t bits;
   memcpy(&bits, &p, sizeof bits);
-  bits += (uint64_t)(int64_t)n << 52;  /* times 2^n: n within the exponent's range after the
-                                          clamp (unsigned: wraps as two's complement) */
+  bits += (uint64_t)(int64_t)n << 52;  /* times 2^n: n within the exponent's range for x in
+                                          range (unsigned: wraps as two's complement) */
   memcpy(&p, &bits, sizeof p);
+  return p;
+}
+static inline __attribute__((always_inline)) double exp_(double x0) {
+  double p = exp_core(fmin(fmax(x0, -708.0), 709.0));  /* the clamp keeps 2^n normal */
+  uint64_t bits, xb;
   p = x0 > 709.0 ? EXP_INF.d : p;
   p = x0 < -708.0 ? 0.0 : p;
   memcpy(&bits, &p, sizeof bits);
@@ -168,17 +173,105 @@ static inline double exp_(double x0) {
 }
 
 /* one entry Q_ij = exp(u_i + v_j + A_i . b_j): uv = u_i + v_j, A_i read with ``stride``
-   (N_ in A, 1 in a row already loaded) */
-static inline __attribute__((always_inline)) double q_entry(const double* a, casadi_int stride,
-                                                            double uv, const double* b) {
+   (N_ in A, 1 in a row already loaded); ``guard`` 0 only where the exponent is known to lie
+   in [-700, 700] (bound_t), where exp_core is exp_ without its checks */
+static inline __attribute__((always_inline)) double q_entry_(const double* a, casadi_int stride,
+                                                             double uv, const double* b,
+                                                             const int guard) {
 #pragma GCC unroll 16
   for (int d = 0; d < D_; ++d) uv += a[d * stride] * b[d];
-  return exp_(uv);
+  return guard ? exp_(uv) : exp_core(uv);
+}
+static inline __attribute__((always_inline)) double q_entry(const double* a, casadi_int stride,
+                                                            double uv, const double* b) {
+  return q_entry_(a, stride, uv, b, 1);
+}
+
+/* ---- where the sweeps may skip exp_'s checks ----
+   The exponent is x_ij = u_i + v_j + A_i . b_j = lk_a,i + lk_b,j - ldG / 2 + q(za_i + zb_j)
+   with q(z) = z Ts z^T / 2 (pair_terms; za, zb the rows of zeta_a, zeta_b). With Ts's
+   eigenvalues within [lm, lp] (Gershgorin discs) and |z|^2 <= 2 |za_i|^2 + 2 |zb_j|^2:
+       lk_a,i + min(lm, 0) |za_i|^2 + cl_j  <=  x_ij  <=  lk_a,i + max(lp, 0) |za_i|^2 + cu_j,
+   cu_j, cl_j the same terms of column j with - ldG / 2. A block of JB columns takes exp_core
+   in its pass over the rows when these bounds, with the row terms' max and min over all rows,
+   put every x_ij within [-XLIM, XLIM] (XLIM = 700 leaves 8 for the round-off of x_ij and of
+   the bounds, which the magnitude test ``ok`` makes sure of). ``ok`` is also 0 when any of
+   the terms or bounds is not finite (tested by their bits, since -ffast-math lets the
+   compiler assume finite numbers), so a NaN or inf keeps the checks everywhere. exp_core
+   gives exp_'s doubles inside the range (tests/native); the sweeps' sums change at round-off
+   only (-ffast-math vectorises each variant's loop in its own way). One check per pass, not
+   per chunk of rows: chunks of 32-128 rows cost more than the checks they save (the row loop
+   is vectorised and unrolled to 64 rows). So a few far data points (exponents below -700 with
+   any column) keep the checks in every pass: at the start policy on 300 random-rollout
+   points, the cart pole and the double pendulum skip them in every pass, the pendubot in
+   53% and the cart double pendulum in 44% (bench/results/gp-block/exp-checks-ab.txt). */
+#define XLIM 700.0
+#define JB 4  /* columns per pass of the sweeps */
+typedef struct {
+  double rmax, rmin;      /* max / min over the rows of the row terms */
+  double cu[N_], cl[N_];  /* per column: the column terms of the upper / lower bound */
+  int ok;                 /* every term finite, magnitudes small enough for the 8 of slack */
+} bound_t;
+
+static inline int finite_(double x) {  /* by the bits: not inf, not NaN */
+  uint64_t b;
+  memcpy(&b, &x, sizeof b);
+  return (b & 0x7fffffffffffffffULL) < EXP_INF.u;
+}
+
+static void set_bounds(const double* Ts, const double* za, const double* zb, const double* lka,
+                       const double* lkb, double ldGk, const double* A, const double* u,
+                       const double* v, bound_t* bd) {
+  int ok = finite_(ldGk);
+  double lp = 0, lm = 0;  /* max(0, the largest disc's right end), min(0, the left ends) */
+  for (int d = 0; d < D_; ++d) {
+    double off = 0;
+    for (int e = 0; e < D_; ++e) {
+      ok &= finite_(Ts[d + e * D_]);
+      if (e != d) off += fabs(Ts[d + e * D_]);
+    }
+    lp = fmax(lp, Ts[d + d * D_] + off);
+    lm = fmin(lm, Ts[d + d * D_] - off);
+  }
+  /* max |u|, |v|, sum_d |A_id|, |b_jd| and the bounds' terms: their round-off */
+  double mu = 0, mv = 0, ma = 0, mb = 0, mr = 0, mc = 0;
+  for (casadi_int i = 0; i < N_; ++i) {
+    double na = 0, nb = 0, sa = 0;
+    for (int d = 0; d < D_; ++d) {
+      ok &= finite_(za[i + d * N_]) & finite_(zb[i + d * N_]) & finite_(A[i + d * N_]);
+      na += za[i + d * N_] * za[i + d * N_];
+      nb += zb[i + d * N_] * zb[i + d * N_];
+      sa += fabs(A[i + d * N_]);
+      mb = fmax(mb, fabs(zb[i + d * N_]));
+    }
+    const double hi = lka[i] + lp * na, lo = lka[i] + lm * na;
+    bd->rmax = i ? fmax(bd->rmax, hi) : hi;
+    bd->rmin = i ? fmin(bd->rmin, lo) : lo;
+    bd->cu[i] = lkb[i] + lp * nb - ldGk / 2;
+    bd->cl[i] = lkb[i] + lm * nb - ldGk / 2;
+    ok &= finite_(hi) & finite_(lo) & finite_(bd->cu[i]) & finite_(bd->cl[i]) &
+          finite_(u[i]) & finite_(v[i]);
+    mu = fmax(mu, fabs(u[i]));
+    mv = fmax(mv, fabs(v[i]));
+    ma = fmax(ma, sa);
+    mr = fmax(mr, fabs(lka[i]) + (lp - lm) * na);
+    mc = fmax(mc, fabs(lkb[i]) + (lp - lm) * nb + fabs(ldGk) / 2);
+  }
+  bd->ok = ok && mu + mv + ma * mb + mr + mc < 1e14;
+}
+
+/* whether the pass of the JB columns from j0 may skip exp_'s checks */
+static inline int fast_block(const bound_t* bd, casadi_int j0) {
+  double cmax = bd->cu[j0], cmin = bd->cl[j0];
+  for (int q = 1; q < JB; ++q) {
+    cmax = fmax(cmax, bd->cu[j0 + q]);
+    cmin = fmin(cmin, bd->cl[j0 + q]);
+  }
+  return bd->ok && bd->rmax + cmax <= XLIM && bd->rmin + cmin >= -XLIM;
 }
 
 /* ---- the N x N kernel, forward: s = wa^T Q wb, t = sum(W * Q); sym: i <= j only.
    Like the reverse below, JB columns share each pass over the rows. ---- */
-#define JB 4
 /* rows [i0, i1) of column j: cs += wa . Q_:j, ct += W_j . Q_:j */
 static void fwd_rows(const double* restrict A, const double* restrict u,
                      const double* restrict wa, const double* restrict Wj,
@@ -194,11 +287,13 @@ static void fwd_rows(const double* restrict A, const double* restrict u,
   *ct += t;
 }
 
-/* rows [0, n) of the JB columns from j0 (hw: W given; inlined with a constant) */
+/* rows [0, n) of the JB columns from j0 (hw: W given; guard: exp_'s checks; both inlined
+   as constants) */
 static inline __attribute__((always_inline)) void fwd_block_(
     const double* restrict A, const double* restrict B, const double* restrict u,
     const double* restrict v, const double* restrict wa, const double* restrict W,
-    casadi_int j0, casadi_int n, double* restrict cs, double* restrict ct, const int hw) {
+    casadi_int j0, casadi_int n, double* restrict cs, double* restrict ct, const int hw,
+    const int guard) {
   double b[JB][D_], vq[JB], s[JB] = {0}, t[JB] = {0};
   for (int q = 0; q < JB; ++q) {
     vq[q] = v[j0 + q];
@@ -210,7 +305,7 @@ static inline __attribute__((always_inline)) void fwd_block_(
     for (int d = 0; d < D_; ++d) a[d] = A[i + d * N_];
 #pragma GCC unroll 8
     for (int q = 0; q < JB; ++q) {
-      const double e = q_entry(a, 1, u[i] + vq[q], b[q]);
+      const double e = q_entry_(a, 1, u[i] + vq[q], b[q], guard);
       s[q] += wa[i] * e;
       if (hw) t[q] += W[i + (j0 + q) * N_] * e;
     }
@@ -218,19 +313,32 @@ static inline __attribute__((always_inline)) void fwd_block_(
   for (int q = 0; q < JB; ++q) { cs[q] += s[q]; ct[q] += t[q]; }
 }
 
+/* rows [0, n) of the JB columns from j0, without exp_'s checks where the bounds allow */
+static void fwd_block(const double* A, const double* B, const double* u, const double* v,
+                      const double* wa, const double* W, casadi_int j0, casadi_int n,
+                      double* cs, double* ct, const bound_t* bd) {
+  const int fast = fast_block(bd, j0);
+  if (W && fast)
+    fwd_block_(A, B, u, v, wa, W, j0, n, cs, ct, 1, 0);
+  else if (W)
+    fwd_block_(A, B, u, v, wa, W, j0, n, cs, ct, 1, 1);
+  else if (fast)
+    fwd_block_(A, B, u, v, wa, 0, j0, n, cs, ct, 0, 0);
+  else
+    fwd_block_(A, B, u, v, wa, 0, j0, n, cs, ct, 0, 1);
+}
+
 static void kern_fwd(const double* restrict A, const double* restrict B,
                      const double* restrict u, const double* restrict v,
                      const double* restrict wa, const double* restrict wb,
-                     const double* restrict W, int symm, double* s, double* t) {
+                     const double* restrict W, int symm, const bound_t* bd, double* s,
+                     double* t) {
   double ss = 0, tt = 0;
   for (casadi_int j0 = 0; j0 < N_; j0 += JB) {
     const int nc = N_ - j0 < JB ? (int)(N_ - j0) : JB;
     const casadi_int shared = symm ? j0 : N_;  /* rows every column of the block has */
     double cs[JB] = {0}, ct[JB] = {0};
-    if (nc == JB && W)
-      fwd_block_(A, B, u, v, wa, W, j0, shared, cs, ct, 1);
-    else if (nc == JB)
-      fwd_block_(A, B, u, v, wa, 0, j0, shared, cs, ct, 0);
+    if (nc == JB) fwd_block(A, B, u, v, wa, W, j0, shared, cs, ct, bd);
     for (int q = 0; q < nc; ++q) {
       const casadi_int j = j0 + q;
       const double* Wj = W ? W + j * N_ : 0;
@@ -284,7 +392,7 @@ static inline __attribute__((always_inline)) void block_rows_(
     const double* restrict A, const double* restrict u, const double* restrict wa,
     const double* restrict W, double ftb, casadi_int n, col_t* restrict c,
     double* restrict Ab, double* restrict ub, double* restrict wab, double* restrict Wb,
-    const int hw, const int hwb) {
+    const int hw, const int hwb, const int guard) {
   double b[JB][D_], v[JB], swb[JB], gv[JB] = {0}, gwb[JB] = {0}, bb[JB][D_] = {{0}};
   for (int q = 0; q < JB; ++q) {
     v[q] = c[q].v; swb[q] = c[q].swb;
@@ -296,7 +404,7 @@ static inline __attribute__((always_inline)) void block_rows_(
     for (int d = 0; d < D_; ++d) a[d] = A[i + d * N_];
 #pragma GCC unroll 8
     for (int q = 0; q < JB; ++q) {
-      const double e = q_entry(a, 1, u[i] + v[q], b[q]);
+      const double e = q_entry_(a, 1, u[i] + v[q], b[q], guard);
       if (hwb) Wb[i + q * N_] = ftb * e;
       const double g = (swb[q] * wa[i] + (hw ? ftb * W[i + q * N_] : 0)) * e;
       gs += g; es += swb[q] * e; gv[q] += g; gwb[q] += wa[i] * e;
@@ -312,15 +420,24 @@ static inline __attribute__((always_inline)) void block_rows_(
     for (int d = 0; d < D_; ++d) c[q].bb[d] += bb[q][d];
   }
 }
+/* rows [0, n) of the JB columns from j0 (W, Wb: their first), without exp_'s checks where
+   the bounds allow */
 static void block_rows(const double* A, const double* u, const double* wa, const double* W,
-                       double ftb, casadi_int n, col_t* c, double* Ab, double* ub,
-                       double* wab, double* Wb) {
-  if (!W)
-    block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0);
+                       double ftb, casadi_int j0, casadi_int n, col_t* c, double* Ab,
+                       double* ub, double* wab, double* Wb, const bound_t* bd) {
+  const int fast = fast_block(bd, j0);
+  if (!W && fast)
+    block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0, 0);
+  else if (!W)
+    block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0, 1);
+  else if (!Wb && fast)
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0, 0);
   else if (!Wb)
-    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0);
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0, 1);
+  else if (fast)
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, Wb, 1, 1, 0);
   else
-    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, Wb, 1, 1);
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, Wb, 1, 1, 1);
 }
 
 static void kern_adj(const double* restrict A, const double* restrict B,
@@ -329,7 +446,7 @@ static void kern_adj(const double* restrict A, const double* restrict B,
                      const double* restrict W, int symm, double sb, double tb,
                      double* restrict Ab, double* restrict Bb, double* restrict ub,
                      double* restrict vb, double* restrict wab, double* restrict wbb,
-                     double* restrict Wb) {
+                     double* restrict Wb, const bound_t* bd) {
   const double f = symm ? 2.0 : 1.0, ftb = f * tb;
   for (casadi_int k = 0; k < N_ * D_; ++k) Ab[k] = 0;
   for (casadi_int k = 0; k < N_; ++k) { ub[k] = 0; wab[k] = 0; }
@@ -346,8 +463,8 @@ static void kern_adj(const double* restrict A, const double* restrict B,
     /* rows every column of the block has: all of them, or (sym) those above the block */
     const casadi_int shared = symm ? j0 : N_;
     if (nc == JB)
-      block_rows(A, u, wa, W ? W + j0 * N_ : 0, ftb, shared, c, Ab, ub, wab,
-                 Wb ? Wb + j0 * N_ : 0);
+      block_rows(A, u, wa, W ? W + j0 * N_ : 0, ftb, j0, shared, c, Ab, ub, wab,
+                 Wb ? Wb + j0 * N_ : 0, bd);
     else
       for (int q = 0; q < nc; ++q)
         col_rows(A, u, wa, W ? W + (j0 + q) * N_ : 0, ftb, 0, shared, c + q, Ab, ub, wab,
@@ -385,6 +502,7 @@ typedef struct {
   double Ab[N_ * D_], Bb[N_ * D_], Bc[N_ * D_], ub[N_], vb[N_];
   /* shares of the shared adjoints: lk_bar of a and b, beta_bar of a and b, zeta_bar */
   double lka[N_], lkb[N_], wa[N_], wb[N_], za[N_ * D_], zb[N_ * D_];
+  bound_t bd;  /* where the sweeps may skip exp_'s checks */
 } pair_t;
 static pair_t PW[P_];
 static prep_t P0;
@@ -404,6 +522,8 @@ static void pair_terms(int k, const prep_t* p, const double* T, const double* ld
     rowmul(p->zeta[b], Ts, w->B);
     rowdot_half(w->B, p->zeta[b], p->lk[b], 0, w->v);
   }
+  set_bounds(Ts, p->zeta[a], p->zeta[b], p->lk[a], p->lk[b], ldG[k], w->A, w->u, w->v,
+             &w->bd);
 }
 
 /* ---- the pairs of one call, on n_threads threads ---- */
@@ -426,7 +546,7 @@ static void pair_fwd(const job_t* j, int k) {
   pair_terms(k, j->p, j->T, j->ldG, w, Ts);
   const double* W = (j->want_t && a == b) ? j->iK + a * N_ * N_ : 0;
   kern_fwd(w->A, j->p->zeta[b], w->u, w->v, j->beta + a * N_, j->beta + b * N_, W, a == b,
-           j->s + k, j->t + k);
+           &w->bd, j->s + k, j->t + k);
 }
 
 static void pair_adj(int k, const prep_t* p, const double* beta, const double* T,
@@ -507,7 +627,7 @@ static void pair_adj(int k, const prep_t* p, const double* beta, const double* T
   const double* W = (LAT_ && symm) ? iK + a * N_ * N_ : 0;
   double* Wb = (LAT_ && symm && iKb) ? iKb + a * N_ * N_ : 0;
   kern_adj(w->A, p->zeta[b], w->u, w->v, beta + a * N_, beta + b * N_, W, symm, sbk, tbk,
-           w->Ab, w->Bc, w->ub, w->vb, w->wa, w->wb, Wb);
+           w->Ab, w->Bc, w->ub, w->vb, w->wa, w->wb, Wb, &w->bd);
   const double *za = p->zeta[a], *zbv = p->zeta[b];
   double sumu = 0;
   for (casadi_int i = 0; i < N_; ++i) {
