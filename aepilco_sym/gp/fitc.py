@@ -29,7 +29,9 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
     V = Luu^-1 Kuf, Sigma' = I + V Lambda^-1 V^T = Lb Lb^T (so Sigma = Luu Sigma' Luu^T),
     log|C| = sum log Lambda + 2 sum log diag Lb and C^-1 = Lambda^-1 - Vl^T Sigma'^-1 Vl,
     Vl = V Lambda^-1. Cost O(N Mu^2): four N x Mu x Mu products and one symmetric rank-N
-    update. Raises CholeskyError.
+    update. The elementwise passes over Mu x N arrays reuse two buffers (``buf``, then Vl once
+    it is spent) instead of a fresh array each: a fresh one is a fresh mmap at these sizes,
+    whose page faults cost as much as the pass. Raises CholeskyError.
     """
     N, D = X.shape
     Mu = Xu.shape[0]
@@ -48,10 +50,11 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
     Luu = chol(Kuu)
     Li = tri_inv(Luu)
     V = Li @ Kuf
+    buf = np.multiply(V, V)
     # diag(Kff - Q) >= 0 in exact arithmetic (jittered Kuu); clip round-off
-    lam = np.maximum(sf2 - (V * V).sum(0), 0.0) + sn2
+    lam = np.maximum(sf2 - buf.sum(0), 0.0) + sn2
     ilam = 1.0 / lam
-    S = V * np.sqrt(ilam)
+    S = np.multiply(V, np.sqrt(ilam), out=buf)
     Sp = S @ S.T  # numpy computes a product with its own transpose as a symmetric rank-k update
     Sp[np.diag_indices(Mu)] += 1.0
     Lb = chol(Sp)
@@ -63,17 +66,18 @@ def _fitc_core(hyp_a: np.ndarray, Xu: np.ndarray, X: np.ndarray, y: np.ndarray, 
     val = 0.5 * (float(np.sum(np.log(lam))) + 2.0 * float(np.sum(np.log(np.diag(Lb))))
                  + float(y @ alpha) + N * LOG_2PI)
     # W = C^-1 - alpha alpha^T; w = diag(W), with diag(C^-1) = 1/lam - diag(Vl^T Sigma'^-1 Vl)
-    w = ilam - (Vl * PVl).sum(0) - alpha**2
+    w = ilam - np.multiply(Vl, PVl, out=buf).sum(0) - alpha**2
     # d nlml = 0.5 tr(Wt dQ) + 0.5 w.dKff_diag + 0.5 sum(w) dsn2 with Wt = W - diag(w), so
     # d nlml / d Kuf = R Wt and d nlml / d Kuu = -0.5 R Wt R^T, R = Kuu^-1 Kuf = Luu^-T V.
     # R Wt = Luu^-T H with H = V C^-1 - (V alpha) alpha^T - V diag(w), and
     # V C^-1 = V Lambda^-1 - V Vl^T Sigma'^-1 Vl = Sigma'^-1 V Lambda^-1.
-    H = PVl - np.outer(V @ alpha, alpha) - V * w
-    G_uf = Li.T @ H
+    H = np.subtract(PVl, np.outer(V @ alpha, alpha, out=Vl), out=PVl)  # Vl is spent
+    H -= np.multiply(V, w, out=buf)
+    G_uf = np.matmul(Li.T, H, out=buf)
     T = Li.T @ (H @ V.T)
     G_uu = -0.5 * (Li.T @ T.T)
     G_uu = 0.5 * (G_uu + G_uu.T)
-    A_uf = G_uf * Kuf
+    A_uf = np.multiply(G_uf, Kuf, out=buf)
     A_uu = G_uu * Kuu_k
     r_uf = A_uf.sum(1)
     c_uf = A_uf.sum(0)

@@ -38,14 +38,23 @@ def tri_inv(L: np.ndarray) -> np.ndarray:
 
 
 def sqdist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Squared Euclidean distances between rows (A, B already divided by the length-scales)."""
-    d2 = (A * A).sum(1)[:, None] + (B * B).sum(1)[None, :] - 2.0 * (A @ B.T)
-    return np.maximum(d2, 0.0)
+    """Squared Euclidean distances between rows (A, B already divided by the length-scales).
+    In place after the first two arrays (the same values as the plain expression): at GP
+    sizes each fresh array is an mmap whose page faults cost as much as the pass."""
+    AB = A @ B.T
+    AB *= 2.0
+    d2 = (A * A).sum(1)[:, None] + (B * B).sum(1)[None, :]
+    d2 -= AB
+    return np.maximum(d2, 0.0, out=d2)
 
 
 def se_kernel(A: np.ndarray, B: np.ndarray, ell: np.ndarray, sf2: float) -> np.ndarray:
     """K (len(A), len(B)) with entries sf2 exp(-|(a - b) / ell|^2 / 2)."""
-    return sf2 * np.exp(-0.5 * sqdist(A / ell, B / ell))
+    K = sqdist(A / ell, B / ell)
+    K *= -0.5
+    np.exp(K, out=K)
+    K *= sf2
+    return K
 
 
 def log_std(X: np.ndarray) -> np.ndarray:
