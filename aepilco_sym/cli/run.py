@@ -100,10 +100,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      default=None,
                      help="keep a search that lowered J not at all (default: search again "
                      "from a fresh draw of the initial policy and keep the lower J)")
-    run.add_argument("--noisy-input", action="store_true", default=None,
-                     help="predict the policy acting on noisy observations (the GP's noise "
-                     "variance / 2 per state added to its input distribution): policies "
-                     "that amplify sensor noise cost more (default: off, as the original)")
+    run.add_argument("--no-noisy-input", dest="noisy_input", action="store_false",
+                     default=None,
+                     help="predict the policy on the latent state, as the original package "
+                     "(default: on noisy observations, the GP's noise variance / 2 per state "
+                     "added to its input distribution, so that policies which amplify sensor "
+                     "noise cost more)")
+    run.add_argument("--noisy-input", dest="noisy_input", action="store_true", default=None,
+                     help=argparse.SUPPRESS)  # the default now; commands written before run
     run.add_argument("--gp-stop-window", type=int_at_least("--gp-stop-window"), metavar="W",
                      help="GP training: end a fit once W L-BFGS-B iterations lowered its "
                      "objective by less than --gp-stop-rtol (relative); default: run every "
@@ -149,7 +153,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def _option(setting: str) -> str:
     """The option name of a setting (--constraint is repeated into 'constraints')."""
     named = {"constraints": "constraint", "n_random": "random-rollouts",
-             "fresh_start": "no-fresh-start"}
+             "fresh_start": "no-fresh-start", "noisy_input": "no-noisy-input"}
     return named.get(setting, setting.replace("_", "-"))
 
 

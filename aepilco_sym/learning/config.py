@@ -27,6 +27,9 @@ METHODS = ("pilco", "aepilco")
 
 #: Settings renamed since run folders were first written: old name -> new name.
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
+#: Settings whose default changed after run folders were written without them: what a saved
+#: config that lacks one meant (from_dict).
+ABSENT = {"noisy_input": False}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
 
@@ -70,10 +73,11 @@ class LearnerConfig:
     """omega of alpha_t = alpha_0 exp(-omega t) (paper Eq. 20); None = fixed alpha."""
     literal_sign: bool = False
     """Use Eq. 12's printed sign (alpha > 0 penalises entropy) instead of rewarding entropy."""
-    noisy_input: bool = False
+    noisy_input: bool = True
     """Predict the policy acting on noisy observations: its input distribution gets the GP's
     noise variance / 2 per state (objective/propagate.py, step 2). Off = the original
-    package's optimiser, whose policies may amplify observation noise."""
+    package's optimiser, whose policies may amplify observation noise (run folders written
+    before this became the default read as off: ABSENT)."""
     trials: int = 10
     """Number of controlled trials after the random rollouts."""
     n_random: int = 1
@@ -291,9 +295,10 @@ class LearnerConfig:
     @classmethod
     def from_dict(cls, d: dict) -> LearnerConfig:
         """Inverse of to_dict for a saved config: renamed settings (RENAMED) are read under
-        their new names, settings added later take their defaults, and keys this version
+        their new names, settings added later take their defaults (or, for those whose
+        default changed since, ABSENT's value, which they had then), and keys this version
         does not know (such as the system, stored beside the config now) are ignored."""
-        d = {RENAMED.get(k, k): v for k, v in d.items()}
+        d = {**ABSENT, **{RENAMED.get(k, k): v for k, v in d.items()}}
         d = {k: RENAMED_VALUES.get(k, {}).get(v, v) if isinstance(v, str) else v
              for k, v in d.items()}
         known = {f.name for f in fields(cls)}

@@ -252,6 +252,14 @@ def test_the_budget_ramp_grows_the_search_with_the_trials():
     assert used == [10, 30, 40, 40]
 
 
+def test_noisy_input_is_the_default_but_not_for_folders_written_before():
+    assert LearnerConfig().noisy_input is True
+    old = LearnerConfig(noisy_input=False).to_dict()
+    del old["noisy_input"]  # a config.json from before the setting (or its default) existed
+    assert LearnerConfig.from_dict(old).noisy_input is False
+    assert LearnerConfig.from_dict(LearnerConfig().to_dict()).noisy_input is True
+
+
 def test_noisy_input_goes_with_the_generated_c_objective():
     cfg = LearnerConfig(noisy_input=True, c_objective=True)
     assert cfg.noisy_input is True and cfg.c_objective is True
