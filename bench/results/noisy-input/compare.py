@@ -61,5 +61,12 @@ print(f"Final policies: new {q(en)}, old {q(eo)}; >= 95%: new {int(np.sum(en >= 
       f"{int(np.sum(en < eo))}; paired Wilcoxon p = {p_eval:.2g}.")
 print(f"Stayed solved after the first success: new {sum(new[s].stayed_solved for s in seeds)}, "
       f"old {sum(old[s].stayed_solved for s in seeds)}.")
-print(f"CPU seconds per trial: new {np.mean([new[s].cpu_per_trial for s in seeds]):.1f}, old "
-      f"{np.mean([old[s].cpu_per_trial for s in seeds]):.1f}.")
+
+
+def cpu(rows) -> str:
+    """Mean CPU seconds per trial, or 'not recorded' (runs from before t_cpu)."""
+    per = [rows[s].cpu_per_trial for s in seeds]
+    return "not recorded" if None in per else f"{np.mean(per):.1f}"
+
+
+print(f"CPU seconds per trial: new {cpu(new)}, old {cpu(old)}.")
