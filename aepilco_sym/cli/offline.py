@@ -38,6 +38,9 @@ def add_parsers(sub) -> None:
     op.add_argument("--max-iter", type=int_at_least("--max-iter"), default=150,
                     help="line searches")
     op.add_argument("--seed", type=int_at_least("--seed", 0), default=0)
+    op.add_argument("--no-noisy-input", dest="noisy_input", action="store_false",
+                    help="predict the policy on the latent state, as the original package "
+                    "(default: on noisy observations, as aepilco run)")
     op.add_argument("--force", action="store_true", help="replace an earlier export")
     op.add_argument("--no-plots", action="store_true", help="skip predicted_cost.png")
 
@@ -56,7 +59,8 @@ def cmd_optimise(a, ap) -> int:
     try:
         s = optimise_on_model(a.model, a.to, policy=a.policy, n_centres=a.n_centres,
                               method=a.optimizer, max_iter=a.max_iter, seed=a.seed,
-                              force=a.force, plot=not a.no_plots)
+                              noisy_input=a.noisy_input, force=a.force,
+                              plot=not a.no_plots)
     except ValueError as exc:
         ap.error(str(exc))
     print(f"{a.to}: {a.policy} policy, predicted J {s['J0']:.3f} -> {s['J']:.3f} after "

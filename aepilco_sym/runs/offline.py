@@ -121,22 +121,25 @@ def load_model(folder, problem: Problem | None = None) -> tuple[Problem, Gaussia
 
 def optimise_on_model(model, out, *, policy: str = "rbf", n_centres: int | None = None,
                       method: str = "bfgs-wp", max_iter: int = 150, seed: int = 0,
-                      force: bool = False, plot: bool = True) -> dict:
+                      noisy_input: bool = True, force: bool = False, plot: bool = True
+                      ) -> dict:
     """Optimise a policy on the GP of the model folder ``model`` alone (PILCO's J: the
-    summed predicted cost from the system's start distribution) and export it into ``out``
+    summed predicted cost from the system's start distribution; ``noisy_input`` as the
+    learner's default: the policy predicted on noisy observations) and export it into ``out``
     with optimise.json (J before and after, the search's status, the predicted cost E[c_t]
     and its std, t = 1..H, theta) and predicted_cost.png. Returns optimise.json's content."""
     out = Path(out)
     check_target(out, force)
     p, gp = load_model(model)
     obj = make_objective(p, None, None, gp=gp, seed=seed,
-                         policy=make_policy(p, policy, n_centres))
+                         policy=make_policy(p, policy, n_centres), noisy_input=noisy_input)
     res = optimize_policy(obj, obj.initial_params(), method=method, max_iter=max_iter)
     parts = obj.breakdown(res.theta)
     std = np.sqrt(np.maximum(parts["Vc"], 0))
     summary = {"model": str(Path(model).resolve()), "policy": policy,
                "n_centres": obj.policy.nc if policy == "rbf" else None, "method": method,
-               "max_iter": max_iter, "seed": seed, "J0": res.J0, "J": res.J,
+               "max_iter": max_iter, "seed": seed, "noisy_input": bool(noisy_input),
+               "J0": res.J0, "J": res.J,
                "status": res.status, "n_iter": res.n_iter,
                "pred_cost": parts["Ec"].tolist(), "pred_cost_std": std.tolist(),
                "theta": res.theta.tolist()}

@@ -88,11 +88,11 @@ def test_model_folder_and_a_policy_optimised_on_it(logs, tmp_path):
     assert np.allclose(gp2.beta, gp.beta, rtol=1e-12, atol=0)
 
     s = optimise_on_model(tmp_path / "model", tmp_path / "ship", n_centres=5, max_iter=3)
-    assert s["J"] < s["J0"] and len(s["pred_cost"]) == p.horizon
+    assert s["J"] < s["J0"] and len(s["pred_cost"]) == p.horizon and s["noisy_input"]
     theta = np.array(s["theta"])
     pol = RBFPolicy.for_problem(p, 5)
     # J of the exported policy on the GP trained in memory (not the reloaded one)
-    obj = make_objective(p, None, None, gp=gp, policy=pol)
+    obj = make_objective(p, None, None, gp=gp, policy=pol, noisy_input=True)
     assert obj.value(theta) == pytest.approx(s["J"], rel=1e-10)
     assert np.allclose(obj.breakdown(theta)["Ec"], s["pred_cost"], rtol=1e-10, atol=0)
     sp = load_policy(tmp_path / "ship")
@@ -116,10 +116,11 @@ def test_fit_gp_and_optimise_commands(logs, tmp_path, capsys):
     assert run_cli(["fit-gp", "cartpole", str(d / "log.csv"), "--out", str(model)]) == 0
     assert "GP on 40 points, 6 inputs, 4 outputs" in capsys.readouterr().out
     assert run_cli(["optimise", str(model), "--to", str(ship), "--policy", "linear",
-                    "--max-iter", "2", "--no-plots"]) == 0
+                    "--max-iter", "2", "--no-plots", "--no-noisy-input"]) == 0
     assert "linear policy, predicted J" in capsys.readouterr().out
     assert load_policy(ship).kind == "linear"
     assert not (ship / "predicted_cost.png").exists()
+    assert json.loads((ship / "optimise.json").read_text())["noisy_input"] is False
     (tmp_path / "bad.csv").write_text("x,xd\n1,2\n")
     cases = [(["fit-gp", "cartpole", str(tmp_path / "bad.csv"), "--out", str(tmp_path / "a")],
               "missing"),
