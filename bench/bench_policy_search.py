@@ -26,18 +26,17 @@ ap.add_argument("--budget", type=int, default=150, help="line searches per searc
 ap.add_argument("--threads", type=int, default=1)
 ap.add_argument("--stall", type=float, nargs=2, default=None, metavar=("WINDOW", "REL_TOL"),
                 help="bfgs-wp's progress rule (the budget is then its cap)")
-ap.add_argument("--instance", type=Path, default=Path(__file__).resolve().parents[2] / "shared"
-                / "bench" / "cartpole-policy-search.npz")
+ap.add_argument("--instance", type=Path, default=None,
+                help="default: ../shared/bench/cartpole-policy-search.npz")
 args = ap.parse_args()
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[var] = str(args.threads)
 
 import numpy as np  # noqa: E402
+from shared_instance import INSTANCE, perturbed_starts, shared_objective  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
-import aepilco_sym as ae  # noqa: E402
 from aepilco_sym.learning import optimize_policy  # noqa: E402
-from aepilco_sym.problems import CARTPOLE  # noqa: E402
 
 PLATEAU = 20.0  # J below this: the search left the cost plateau (J0 = 39.9, the original 9.2)
 REFERENCE = {"J": 9.2334, "seconds": 251.0}
@@ -45,19 +44,16 @@ REFERENCE = {"J": 9.2334, "seconds": 251.0}
 
 def main() -> int:
     threadpool_limits(args.threads)
-    if not args.instance.exists():
-        print(f"no instance at {args.instance}", file=sys.stderr)
+    instance = INSTANCE if args.instance is None else args.instance
+    if not instance.exists():
+        print(f"no instance at {instance}", file=sys.stderr)
         return 2
-    d = np.load(args.instance)
-    obj = ae.make_objective(CARTPOLE, d["X"], d["Y"], log_hyp=d["log_hyp"], n_centres=10)
-    theta0 = obj.rbf_params(d["centres"], d["targets"], d["log_lengthscales"])
+    obj, theta0, d = shared_objective(instance)
     J0 = obj.value(theta0)
-    print(f"instance {args.instance.name}: J0 = {J0:.6f} (file: {float(d['J0']):.6f}); "
+    print(f"instance {instance.name}: J0 = {J0:.6f} (file: {float(d['J0']):.6f}); "
           f"{args.threads} thread(s); budget {args.budget} line searches; "
           f"original package: J = {REFERENCE['J']} in {REFERENCE['seconds']:.0f} s")
-    rng = np.random.default_rng(0)
-    starts = [theta0] + [theta0 * (1 + 1e-6 * rng.standard_normal(theta0.shape))
-                         for _ in range(args.starts - 1)]
+    starts = perturbed_starts(theta0, args.starts)
     obj.value_and_grad(theta0)  # build and warm up
     print(f"{'method':>8} {'median J':>9} {'min J':>8} {'max J':>8} {'left':>5} {'evals':>6} "
           f"{'s/search':>8} {'vs orig s':>9}  J per start")

@@ -10,15 +10,14 @@ shared start and STARTS - 1 copies perturbed by 1e-6 (relative, seeded).
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
 
-import aepilco_sym as ae
-from aepilco_sym.problems import CARTPOLE
-
-INSTANCE = "/work/shared/bench/cartpole-policy-search.npz"
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # bench/
+from shared_instance import perturbed_starts, shared_objective  # noqa: E402
 
 
 class Spent(Exception):
@@ -66,14 +65,9 @@ def main() -> None:
     method, budget, n_starts = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
     radius = float(sys.argv[4]) if len(sys.argv) > 4 else 1.0
     threadpool_limits(1)
-    d = np.load(INSTANCE)
-    obj = ae.make_objective(CARTPOLE, d["X"], d["Y"], log_hyp=d["log_hyp"], n_centres=10)
-    theta0 = obj.rbf_params(d["centres"], d["targets"], d["log_lengthscales"])
-    rng = np.random.default_rng(0)
-    starts = [theta0] + [theta0 * (1 + 1e-6 * rng.standard_normal(theta0.shape))
-                         for _ in range(n_starts - 1)]
+    obj, theta0, _ = shared_objective()
     obj.value_and_grad(theta0)  # build
-    for th in starts:
+    for th in perturbed_starts(theta0, n_starts):
         t = time.perf_counter()
         J, n = search(obj, th, method, budget, radius)
         print(f"{method}: J {J:.3f} after {n} evaluations, {time.perf_counter() - t:.1f} s",
