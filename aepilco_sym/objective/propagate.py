@@ -22,9 +22,11 @@ from ..blocks.gp_moments import gp_moments_expr
 from ..blocks.trig import trig_function
 
 
-def _extend(m, S, idx, block):
-    """Append y = block(m[idx], S[idx, idx]) to the joint Gaussian (m, S)."""
-    M, Sy, C = block(m[idx], S[idx, idx])
+def _extend(m, S, idx, block, seen=None):
+    """Append y = block(m[idx], S[idx, idx]) to the joint Gaussian (m, S); ``seen`` = (mean,
+    cov) of the block's input when it sees other than x[idx] (noisy observations): y is then
+    taken at it, and Cov[everything, y] = S[:, idx] C keeps the latent S[:, idx]."""
+    M, Sy, C = block(*((m[idx], S[idx, idx]) if seen is None else seen))
     q = S[:, idx] @ C  # Cov[everything so far, y]
     return ca.vertcat(m, M), ca.vertcat(ca.horzcat(S, q), ca.horzcat(q.T, Sy))
 
@@ -39,14 +41,13 @@ def policy_joint(m, S, pol_data, log_sn, problem, policy, backend: str = "graph"
     D0 = problem.n_state
     trig = trig_function(D0, tuple(problem.angle_idx))
     state = list(range(D0))
-    m1, S1 = _extend(m, S, state, lambda mm, ss: trig(mm, ss))
+    m1, S1 = _extend(m, S, state, trig)
     pi = list(problem.policy_idx)
-    if not noisy_input:
-        return _extend(m1, S1, pi, lambda mm, ss: policy.moments(mm, ss, pol_data, backend))
-    mn, Sn = _extend(m, S + ca.diag(ca.exp(2 * log_sn) / 2), state, lambda mm, ss: trig(mm, ss))
-    Mu, Su, Cu = policy.moments(mn[pi], Sn[pi, pi], pol_data, backend)
-    q = S1[:, pi] @ Cu
-    return ca.vertcat(m1, Mu), ca.vertcat(ca.horzcat(S1, q), ca.horzcat(q.T, Su))
+    seen = None
+    if noisy_input:
+        mn, Sn = _extend(m, S + ca.diag(ca.exp(2 * log_sn) / 2), state, trig)
+        seen = (mn[pi], Sn[pi, pi])
+    return _extend(m1, S1, pi, lambda mm, ss: policy.moments(mm, ss, pol_data, backend), seen)
 
 
 def step_expr(m, S, pol_data, gp_data, problem, policy, backend: str = "graph",

@@ -1,5 +1,6 @@
 """PILCO's settings compared on the seeds both variants ran: `reference` (150 line searches,
-the learner's default) against `paper` (the paper's budgets), `reference-ramp` (150 reached
+the learner's default budget, the policy predicted on the latent state) against `paper` (the
+paper's budgets), `reference-ramp` (150 reached
 over the first trials) against each of them, and `reference-noisy` (the policy predicted on
 noisy observations) against `reference`."""
 
