@@ -34,7 +34,7 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "stall_tol", "policy", "n_centres", "backend", "c_objective", "gp_stop_window",
             "gp_stop_rtol",
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
-            "noisy_input")
+            "stuck_trials", "stuck_rtol", "noisy_input")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -100,6 +100,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      default=None,
                      help="keep a search that lowered J not at all (default: search again "
                      "from a fresh draw of the initial policy and keep the lower J)")
+    run.add_argument("--stuck-trials", type=int_at_least("--stuck-trials", 0), metavar="K",
+                     help="once K trials in a row failed and each lowered J by less than "
+                     "--stuck-rtol, every further search also starts from a fresh draw of the "
+                     "initial policy and the lower J is kept (default 3; 0: off)")
+    run.add_argument("--stuck-rtol", type=finite("--stuck-rtol"), metavar="TOL",
+                     help="default 1e-2 (relative decrease of J per search)")
     run.add_argument("--no-noisy-input", dest="noisy_input", action="store_false",
                      default=None,
                      help="predict the policy on the latent state, as the original package "

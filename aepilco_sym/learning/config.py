@@ -27,9 +27,9 @@ METHODS = ("pilco", "aepilco")
 
 #: Settings renamed since run folders were first written: old name -> new name.
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
-#: Settings whose default changed after run folders were written without them: what a saved
+#: Settings added or whose default changed after run folders were written without them: what a saved
 #: config that lacks one meant (from_dict).
-ABSENT = {"noisy_input": False}
+ABSENT = {"noisy_input": False, "stuck_trials": None}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
 
@@ -108,6 +108,15 @@ class LearnerConfig:
     draw of the initial policy (random numbers default_rng([seed, k, 1])) and keep the lower
     J. Not for IPOPT, whose J may rise to reach the bounds. Runs whose searches always make
     progress are unchanged."""
+    stuck_trials: int | None = 3
+    """A run is stuck when its last ``stuck_trials`` controlled trials all failed and each
+    search lowered J by less than ``stuck_rtol`` (relative to its start): the predicted cost
+    is on a plateau the warm starts do not leave (the pendubot's hanging policies, J about 58
+    of 60 for 40 trials). Each trial of a stuck run also searches from a fresh draw of the
+    initial policy, as ``fresh_start`` does, and keeps the lower J. Not for IPOPT. None or 0
+    = off (run folders written before the setting read as off)."""
+    stuck_rtol: float = 1e-2
+    """Relative decrease of J per search below which a failed trial counts as stuck."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None
@@ -206,6 +215,10 @@ class LearnerConfig:
             raise ValueError(f"stall_tol must be >= 0, got {self.stall_tol}")
         if self.stop_after_success is not None:
             integer(self.stop_after_success, "stop_after_success", 0)
+        if self.stuck_trials is not None:
+            integer(self.stuck_trials, "stuck_trials", 0)
+        if not finite_scalar(self.stuck_rtol, "stuck_rtol") >= 0:
+            raise ValueError(f"stuck_rtol must be >= 0, got {self.stuck_rtol}")
         if self.gp_stop_window is not None:
             integer(self.gp_stop_window, "gp_stop_window")
         if not finite_scalar(self.gp_stop_rtol, "gp_stop_rtol") >= 0:

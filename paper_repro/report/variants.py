@@ -1,8 +1,9 @@
 """PILCO's settings compared on the seeds both variants ran: `reference` (150 line searches,
 the learner's default budget, the policy predicted on the latent state) against `paper` (the
 paper's budgets), `reference-ramp` (150 reached
-over the first trials) against each of them, and `reference-noisy` (the policy predicted on
-noisy observations) against `reference`."""
+over the first trials) against each of them, `reference-noisy` (the policy predicted on
+noisy observations) against `reference`, and `reference-stuck` (with the stuck rule) against
+`reference-noisy`."""
 
 from __future__ import annotations
 
@@ -14,14 +15,16 @@ from .stats import paired_trials
 
 #: the variants compared, (new, old), and how the table names each
 PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"),
-         ("reference-noisy", "reference"))
+         ("reference-noisy", "reference"), ("reference-stuck", "reference-noisy"))
 LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
-          "reference-noisy": "noisy"}
+          "reference-noisy": "noisy", "reference-stuck": "stuck"}
 TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-ramp": f"`reference-ramp` (150 reached over the first {BUDGET_RAMP} "
                             "trials)",
           "reference-noisy": "`reference-noisy` (150, the policy predicted on noisy "
-                             "observations)"}
+                             "observations)",
+          "reference-stuck": "`reference-stuck` (`reference-noisy` with the stuck rule: "
+                             "fresh starts once 3 failed trials barely lowered J)"}
 
 
 def _final(runs: list[RunRow]) -> str:

@@ -219,6 +219,62 @@ def test_a_search_without_progress_starts_again_from_a_fresh_policy():
     assert off.J == off.J0 == 0.0 and "fresh" not in off.status
 
 
+class _TwoValleys:
+    """J = -exp(-|x|^2) - 0.5 exp(-|x - c|^2): a warm start near c settles in the shallow
+    valley (J -0.5); a fresh draw near 0 finds the deep one (J -1)."""
+
+    c = np.full(3, 3.0)
+
+    def __init__(self):
+        self.policy = R(initial_params=lambda p, rng: 0.1 * rng.standard_normal(3))
+
+    def value_and_grad(self, x):
+        d = x - self.c
+        e0, e1 = math.exp(-float(x @ x)), 0.5 * math.exp(-float(d @ d))
+        return -e0 - e1, 2 * e0 * x + 2 * e1 * d
+
+
+def test_a_stuck_run_also_searches_from_a_fresh_policy():
+    from aepilco_sym.learning.loop import _search
+    start = _TwoValleys.c + 0.3
+    cfg = LearnerConfig(max_iter=30)
+    warm = _search(_TwoValleys(), start, cfg, CARTPOLE, 5, None)
+    assert abs(warm.J + 0.5) < 1e-3 and "fresh" not in warm.status  # progress: no repeat
+    res = _search(_TwoValleys(), start, cfg, CARTPOLE, 5, None, is_stuck=True)
+    assert res.J < -0.99 and res.J0 == warm.J0
+    assert "fresh start kept" in res.status and "barely lowered J" in res.status
+    assert res.n_eval == len(res.history) > warm.n_eval  # both searches counted
+
+
+def _rec(trial, J0, J, success=False):
+    return R(trial=trial, J0=J0, J=J, success=success)
+
+
+@pytest.mark.parametrize("history, expected", [
+    ([_rec(0, math.nan, math.nan)] + [_rec(k, 58.2, 58.1) for k in (1, 2, 3)], True),
+    ([_rec(0, math.nan, math.nan)] + [_rec(k, 58.2, 58.1) for k in (1, 2)], False),  # too few
+    ([_rec(k, 58.2, 58.1) for k in (1, 2)] + [_rec(3, 58.2, 58.1, True)], False),  # solved
+    ([_rec(1, 58.2, 50.0)] + [_rec(k, 58.2, 58.1) for k in (2, 3)], False),  # 14% lower
+    ([_rec(1, 58.2, 50.0)] + [_rec(k, 58.2, 58.1) for k in (2, 3, 4)], True),  # last 3 only
+])
+def test_a_run_is_stuck_after_failed_trials_that_barely_lowered_J(history, expected):
+    from aepilco_sym.learning.loop import stuck
+    assert stuck(history, LearnerConfig()) is expected
+    assert stuck(history, LearnerConfig(stuck_trials=None)) is False
+    assert stuck(history, LearnerConfig(stuck_trials=0)) is False
+
+
+def test_the_stuck_rule_is_on_but_not_for_folders_written_before():
+    assert LearnerConfig().stuck_trials == 3
+    old = LearnerConfig().to_dict()
+    del old["stuck_trials"]
+    assert LearnerConfig.from_dict(old).stuck_trials is None
+    with pytest.raises(ValueError, match="stuck_trials must be an integer >= 0, got -1"):
+        LearnerConfig(stuck_trials=-1)
+    with pytest.raises(ValueError, match="stuck_rtol must be"):
+        LearnerConfig(stuck_rtol=-0.1)
+
+
 def test_a_search_that_makes_progress_is_not_repeated():
     from aepilco_sym.learning.loop import _search
     obj = _FlatFarAway()
