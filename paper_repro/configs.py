@@ -85,13 +85,19 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: (LearnerConfig.budget_ramp), compared on paired seeds against both.
 #: reference-noisy: the reference with the policy predicted on noisy observations
 #: (LearnerConfig.noisy_input), compared on paired seeds against `reference`.
-VARIANTS = ("paper", "reference", "paper-gpstop", "reference-ramp", "reference-noisy")
+#: reference-stuck: reference-noisy with the stuck rule (LearnerConfig.stuck_trials), the
+#: learner's default; every other variant runs without the rule, as its grids did.
+#: (in the order the report writes their sections)
+VARIANTS = ("reference", "paper", "paper-gpstop", "reference-ramp", "reference-noisy",
+            "reference-stuck")
 #: ours: trial 1 searches ceil(150 / 8) = 19 line searches (about the paper's 20 on the
 #: double pendulum), trial k 19 k, the whole 150 from trial 8 on
 BUDGET_RAMP = 8
 #: (window, relative tolerance) of GP training's progress rule in variant paper-gpstop
 #: (bench/results/gp-training: 10.8x faster warm FITC refits at N = 2400 on the pendubot).
 GP_STOP = (5, 1e-3)
+#: the stuck rule's window in variant reference-stuck (LearnerConfig's default)
+STUCK_TRIALS = 3
 
 #: paper 4.3 / Fig. 3: the fixed alphas compared per system (besides 0 = PILCO)
 FIG3_ALPHAS = {"cartpole": (0.1, 0.2, 0.3, 0.4), "pendubot": (0.002, 0.004, 0.005, 0.006),
@@ -165,4 +171,5 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          gp_max_iter=30 if quick else 300,
                          gp_stop_window=gp_stop[0], gp_stop_rtol=gp_stop[1],
                          stop_after_success=None if quick else s.stop_after_success,
-                         noisy_input=variant == "reference-noisy")
+                         noisy_input=variant in ("reference-noisy", "reference-stuck"),
+                         stuck_trials=STUCK_TRIALS if variant == "reference-stuck" else None)

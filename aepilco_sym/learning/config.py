@@ -27,6 +27,9 @@ METHODS = ("pilco", "aepilco")
 
 #: Settings renamed since run folders were first written: old name -> new name.
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
+#: Settings added or whose default changed after run folders were written without them: what a saved
+#: config that lacks one meant (from_dict).
+ABSENT = {"noisy_input": False, "stuck_trials": None}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
 
@@ -70,10 +73,11 @@ class LearnerConfig:
     """omega of alpha_t = alpha_0 exp(-omega t) (paper Eq. 20); None = fixed alpha."""
     literal_sign: bool = False
     """Use Eq. 12's printed sign (alpha > 0 penalises entropy) instead of rewarding entropy."""
-    noisy_input: bool = False
+    noisy_input: bool = True
     """Predict the policy acting on noisy observations: its input distribution gets the GP's
     noise variance / 2 per state (objective/propagate.py, step 2). Off = the original
-    package's optimiser, whose policies may amplify observation noise."""
+    package's optimiser, whose policies may amplify observation noise (run folders written
+    before this became the default read as off: ABSENT)."""
     trials: int = 10
     """Number of controlled trials after the random rollouts."""
     n_random: int = 1
@@ -104,6 +108,15 @@ class LearnerConfig:
     draw of the initial policy (random numbers default_rng([seed, k, 1])) and keep the lower
     J. Not for IPOPT, whose J may rise to reach the bounds. Runs whose searches always make
     progress are unchanged."""
+    stuck_trials: int | None = 3
+    """A run is stuck when its last ``stuck_trials`` controlled trials all failed and each
+    search lowered J by less than ``stuck_rtol`` (relative to its start): the predicted cost
+    is on a plateau the warm starts do not leave (the pendubot's hanging policies, J about 58
+    of 60 for 40 trials). Each trial of a stuck run also searches from a fresh draw of the
+    initial policy, as ``fresh_start`` does, and keeps the lower J. Not for IPOPT. None or 0
+    = off (run folders written before the setting read as off)."""
+    stuck_rtol: float = 1e-2
+    """Relative decrease of J per search below which a failed trial counts as stuck."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None
@@ -202,6 +215,10 @@ class LearnerConfig:
             raise ValueError(f"stall_tol must be >= 0, got {self.stall_tol}")
         if self.stop_after_success is not None:
             integer(self.stop_after_success, "stop_after_success", 0)
+        if self.stuck_trials is not None:
+            integer(self.stuck_trials, "stuck_trials", 0)
+        if not finite_scalar(self.stuck_rtol, "stuck_rtol") >= 0:
+            raise ValueError(f"stuck_rtol must be >= 0, got {self.stuck_rtol}")
         if self.gp_stop_window is not None:
             integer(self.gp_stop_window, "gp_stop_window")
         if not finite_scalar(self.gp_stop_rtol, "gp_stop_rtol") >= 0:
@@ -291,9 +308,10 @@ class LearnerConfig:
     @classmethod
     def from_dict(cls, d: dict) -> LearnerConfig:
         """Inverse of to_dict for a saved config: renamed settings (RENAMED) are read under
-        their new names, settings added later take their defaults, and keys this version
+        their new names, settings added later take their defaults (or, for those whose
+        default changed since, ABSENT's value, which they had then), and keys this version
         does not know (such as the system, stored beside the config now) are ignored."""
-        d = {RENAMED.get(k, k): v for k, v in d.items()}
+        d = {**ABSENT, **{RENAMED.get(k, k): v for k, v in d.items()}}
         d = {k: RENAMED_VALUES.get(k, {}).get(v, v) if isinstance(v, str) else v
              for k, v in d.items()}
         known = {f.name for f in fields(cls)}

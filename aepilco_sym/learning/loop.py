@@ -10,7 +10,9 @@ numbers from its own generator, ``default_rng([seed, trial])``, so a run resumed
 records gives the same numbers as an uninterrupted one.
 
 A search that lowers J not at all (its warm start where the predicted cost is flat) is
-followed by one from a fresh draw of the initial policy (LearnerConfig.fresh_start).
+followed by one from a fresh draw of the initial policy (LearnerConfig.fresh_start), and so is
+every search of a run that is stuck: its last few trials failed and barely lowered J
+(LearnerConfig.stuck_trials).
 
 With chance constraints (LearnerConfig.constraints, or the system's own) every policy search
 keeps the predicted states within their bounds (IPOPT: as constraints; the BFGS searches: as
@@ -72,26 +74,39 @@ def _nan_vec(n: int) -> np.ndarray:
 NO_PROGRESS = 1e-9
 
 
-def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, cb):
+def stuck(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
+    """Whether the last ``config.stuck_trials`` controlled trials all failed and each lowered
+    J by less than ``config.stuck_rtol`` relative to its start (a plateau of the predicted
+    cost that warm starts do not leave)."""
+    K = config.stuck_trials
+    last = [r for r in history if r.trial > 0][-K:] if K else []
+    return bool(last) and len(last) == K and all(
+        not r.success and r.J0 - r.J < config.stuck_rtol * abs(r.J0) for r in last)
+
+
+def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, cb,
+            is_stuck: bool = False):
     """Trial k's policy search from theta0. When it lowers J not at all and
-    ``config.fresh_start`` is on (not for IPOPT), a second search starts from a fresh draw of
-    the initial policy (default_rng([seed, k, 1])); the lower J is kept. The result's J0
-    stays the warm start's; evaluations and iterations are those of both searches."""
+    ``config.fresh_start`` is on, or when the run ``is_stuck`` (see ``stuck``), a second search
+    starts from a fresh draw of the initial policy (default_rng([seed, k, 1])); the lower J is
+    kept. Not for IPOPT, whose J may rise to reach the bounds. The result's J0 stays the warm
+    start's; evaluations and iterations are those of both searches."""
     kw = {"method": config.optimizer, "max_iter": config.search_budget(k),
           "stall": config.stall(),
           "callback": cb}
     res = optimize_policy(obj, theta0, **kw)
-    if not config.fresh_start or config.optimizer == "ipopt" \
-            or res.J < res.J0 - NO_PROGRESS * abs(res.J0):
+    flat = config.fresh_start and not res.J < res.J0 - NO_PROGRESS * abs(res.J0)
+    if config.optimizer == "ipopt" or not (flat or is_stuck):
         return res
+    why = "the warm start made no progress" if flat else \
+        f"the last {config.stuck_trials} trials failed and barely lowered J"
     fresh = obj.policy.initial_params(p, np.random.default_rng([config.seed, k, 1]))
     again = optimize_policy(obj, fresh, **kw)
-    log.info("trial %d: the warm start made no progress (J %.6g); fresh start: J %.6g",
-             k, res.J, again.J)
+    log.info("trial %d: %s (J %.6g); fresh start: J %.6g", k, why, res.J, again.J)
     kept, note = (again, "fresh start kept") if again.J < res.J else (res, "fresh start "
                                                                       f"not lower: {again.J:.6g}")
-    return replace(kept, J0=res.J0, status=f"{kept.status} ({note}; the warm start made no "
-                   "progress)", n_iter=res.n_iter + again.n_iter,
+    return replace(kept, J0=res.J0, status=f"{kept.status} ({note}; {why})",
+                   n_iter=res.n_iter + again.n_iter,
                    n_eval=res.n_eval + again.n_eval, n_failed=res.n_failed + again.n_failed,
                    history=res.history + again.history)
 
@@ -186,7 +201,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         if config.c_objective:
             obj = CompiledObjective(obj)
         cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
-        res = _search(obj, theta0, config, p, k, cb)
+        res = _search(obj, theta0, config, p, k, cb, stuck(history, config))
         t_opt = time.perf_counter() - t
         theta = res.theta
         parts = obj.breakdown(theta)
