@@ -34,7 +34,7 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "stall_tol", "policy", "n_centres", "backend", "c_objective", "gp_stop_window",
             "gp_stop_rtol",
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
-            "stuck_trials", "stuck_rtol", "noisy_input")
+            "stuck_trials", "stuck_rtol", "stuck_explore", "noisy_input")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -106,6 +106,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "initial policy and the lower J is kept (default 3; 0: off)")
     run.add_argument("--stuck-rtol", type=finite("--stuck-rtol"), metavar="TOL",
                      help="default 1e-2 (relative decrease of J per search)")
+    run.add_argument("--stuck-explore", type=finite("--stuck-explore"), metavar="F",
+                     help="PILCO: once the run is stuck, search on J plus the "
+                     "information-gain term (alpha 'auto' at fraction F) until the first "
+                     "success, instead of fresh starts (default: off)")
     run.add_argument("--no-noisy-input", dest="noisy_input", action="store_false",
                      default=None,
                      help="predict the policy on the latent state, as the original package "

@@ -15,16 +15,20 @@ from .stats import paired_trials
 
 #: the variants compared, (new, old), and how the table names each
 PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"),
-         ("reference-noisy", "reference"), ("reference-stuck", "reference-noisy"))
+         ("reference-noisy", "reference"), ("reference-stuck", "reference-noisy"),
+         ("reference-explore", "reference-noisy"))
 LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
-          "reference-noisy": "noisy", "reference-stuck": "stuck"}
+          "reference-noisy": "noisy", "reference-stuck": "stuck",
+          "reference-explore": "explore"}
 TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-ramp": f"`reference-ramp` (150 reached over the first {BUDGET_RAMP} "
                             "trials)",
           "reference-noisy": "`reference-noisy` (150, the policy predicted on noisy "
                              "observations)",
           "reference-stuck": "`reference-stuck` (`reference-noisy` with the stuck rule: "
-                             "fresh starts once 3 failed trials barely lowered J)"}
+                             "fresh starts once 3 failed trials barely lowered J)",
+          "reference-explore": "`reference-explore` (`reference-noisy` whose stuck trials "
+                               "add the information-gain term until the first success)"}
 
 
 def _final(runs: list[RunRow]) -> str:

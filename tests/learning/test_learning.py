@@ -264,6 +264,32 @@ def test_a_run_is_stuck_after_failed_trials_that_barely_lowered_J(history, expec
     assert stuck(history, LearnerConfig(stuck_trials=0)) is False
 
 
+def test_a_stuck_pilco_run_explores_until_its_first_success():
+    from aepilco_sym.learning.loop import explores
+    cfg = LearnerConfig(stuck_explore=0.1)
+    flat = [_rec(0, math.nan, math.nan)] + [_rec(k, 58.2, 58.1) for k in (1, 2, 3)]
+    assert explores(flat, cfg) and not explores(flat[:3], cfg)
+    # once stuck it keeps exploring, even when the exploring trials lowered J a lot
+    assert explores(flat + [_rec(4, 58.2, 40.0)], cfg)
+    assert not explores(flat + [_rec(4, 58.2, 40.0, True)], cfg)  # solved: exploit
+    assert not explores(flat, LearnerConfig())  # off by default
+    assert not explores(flat, dataclasses.replace(cfg, method="aepilco", alpha=0.1))
+    with pytest.raises(ValueError, match="stuck_explore must be > 0, got 0"):
+        LearnerConfig(stuck_explore=0.0)
+
+
+def test_the_exploring_trials_of_a_stuck_run_record_their_term_and_weight():
+    # every failed trial counts as stuck (rtol 10), after one trial: trial 2 explores
+    cfg = LearnerConfig(trials=2, max_iter=3, n_centres=5, stuck_trials=1, stuck_rtol=10.0,
+                        stuck_explore=0.1, gp_max_iter=20)
+    recs = list(learn(CARTPOLE, cfg))
+    assert not recs[1].success
+    assert (recs[1].exploration, recs[1].alpha) == ("paper", 0.0)
+    assert recs[2].exploration == "info-gain" and recs[2].alpha > 0
+    assert "fresh" not in recs[2].opt_status  # explores instead of starting afresh
+    assert np.isclose(recs[2].J, recs[2].J_cost + recs[2].J_explore)
+
+
 def test_the_stuck_rule_is_on_but_not_for_folders_written_before():
     assert LearnerConfig().stuck_trials == 3
     old = LearnerConfig().to_dict()
