@@ -117,6 +117,12 @@ class LearnerConfig:
     = off (run folders written before the setting read as off)."""
     stuck_rtol: float = 1e-2
     """Relative decrease of J per search below which a failed trial counts as stuck."""
+    stuck_explore: float | None = None
+    """PILCO only: once the run is stuck (``stuck_trials``), every trial until the first
+    success optimises J plus the information-gain term, weighted by the 'auto' rule at this
+    fraction of the expected cost (learning/auto_alpha.py), instead of the stuck rule's fresh
+    starts: exploration on demand, where the model's own uncertainty is the only signal left
+    on the plateau. None = off."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None
@@ -219,6 +225,9 @@ class LearnerConfig:
             integer(self.stuck_trials, "stuck_trials", 0)
         if not finite_scalar(self.stuck_rtol, "stuck_rtol") >= 0:
             raise ValueError(f"stuck_rtol must be >= 0, got {self.stuck_rtol}")
+        if self.stuck_explore is not None and not finite_scalar(
+                self.stuck_explore, "stuck_explore") > 0:
+            raise ValueError(f"stuck_explore must be > 0, got {self.stuck_explore}")
         if self.gp_stop_window is not None:
             integer(self.gp_stop_window, "gp_stop_window")
         if not finite_scalar(self.gp_stop_rtol, "gp_stop_rtol") >= 0:

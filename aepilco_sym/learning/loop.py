@@ -84,6 +84,16 @@ def stuck(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
         not r.success and r.J0 - r.J < config.stuck_rtol * abs(r.J0) for r in last)
 
 
+def explores(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
+    """Whether the next trial of a PILCO run with ``config.stuck_explore`` adds the
+    information-gain term: from the first trial at which the run was stuck (``stuck`` on the
+    records before it) until its first success."""
+    if config.stuck_explore is None or config.method != "pilco" \
+            or any(r.success for r in history if r.trial > 0):
+        return False
+    return any(stuck(history[:i], config) for i in range(len(history) + 1))
+
+
 def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, cb,
             is_stuck: bool = False):
     """Trial k's policy search from theta0. When it lowers J not at all and
@@ -182,26 +192,28 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                     settings=config.gp_settings(sparse),
                     Xu0=Xu if (sparse and Xu is not None) else None)
         t_gp = time.perf_counter() - t
-        alpha = 0.0 if config.alpha_auto else config.alpha_at(k, p.default_alpha)
+        explore = explores(history, config)  # exploration on demand: a stuck PILCO run
+        mode = "info-gain" if explore else config.exploration
+        alpha = 0.0 if config.alpha_auto or explore else config.alpha_at(k, p.default_alpha)
         t = time.perf_counter()
         obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
                              literal_sign=config.literal_sign, backend=config.backend,
                              policy=make_policy(p, config.policy, config.n_centres),
-                             exploration=config.exploration, constraints=cons,
+                             exploration=mode, constraints=cons,
                              risk=config.risk, constraint_form=config.constraint_form,
                              penalty=config.penalty_weight,  # IPOPT: of its first search
                              noisy_input=config.noisy_input)
         theta0 = obj.initial_params() if theta is None else theta
-        if config.alpha_auto:
+        if config.alpha_auto or explore:
             solved = sum(r.success for r in history if r.trial > 0)
-            alpha = auto_alpha(obj.breakdown(theta0), config.exploration,
-                               config.auto_fraction, solved)
+            alpha = auto_alpha(obj.breakdown(theta0), mode,
+                               config.stuck_explore if explore else config.auto_fraction, solved)
             obj = obj.with_alpha(alpha)
         obj = obj.with_reference(theta0)  # 'normalised': its term is 0 at the start policy
         if config.c_objective:
             obj = CompiledObjective(obj)
         cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
-        res = _search(obj, theta0, config, p, k, cb, stuck(history, config))
+        res = _search(obj, theta0, config, p, k, cb, not explore and stuck(history, config))
         t_opt = time.perf_counter() - t
         theta = res.theta
         parts = obj.breakdown(theta)
@@ -219,7 +231,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                           rule(real), [roll], hyp, Xu, theta, parts["logdet"],
                           opt_failed=res.n_failed, gp_evals=gp.train_evals,
                           t_cpu=time.process_time() - cpu,
-                          exploration=config.exploration,
+                          exploration=mode,
                           J_cost=parts["cost"], J_explore=parts["explore"],
                           pred_info=parts["info"], **_constraint_fields(parts, res),
                           **_violation_fields(cons, p, [roll]))
