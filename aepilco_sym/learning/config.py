@@ -192,6 +192,9 @@ class LearnerConfig:
         if self.c_objective and self.exploration != "paper":
             raise ValueError("c_objective: the generated C objective carries the paper's term "
                              f"only, not exploration {self.exploration!r}")
+        if self.c_objective and self.stuck_explore is not None:
+            raise ValueError("c_objective: the generated C objective carries the paper's term "
+                             "only, so stuck_explore's information-gain term cannot be added")
         for name in ("alpha", "alpha_decay"):
             if getattr(self, name) is not None and getattr(self, name) != "auto":
                 finite_scalar(getattr(self, name), name)

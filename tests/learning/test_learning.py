@@ -276,6 +276,8 @@ def test_a_stuck_pilco_run_explores_until_its_first_success():
     assert not explores(flat, dataclasses.replace(cfg, method="aepilco", alpha=0.1))
     with pytest.raises(ValueError, match="stuck_explore must be > 0, got 0"):
         LearnerConfig(stuck_explore=0.0)
+    with pytest.raises(ValueError, match="stuck_explore's information-gain term"):
+        LearnerConfig(stuck_explore=0.1, c_objective=True)
 
 
 def test_the_exploring_trials_of_a_stuck_run_record_their_term_and_weight():
