@@ -27,8 +27,8 @@ METHODS = ("pilco", "aepilco")
 
 #: Settings renamed since run folders were first written: old name -> new name.
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
-#: Settings added or whose default changed after run folders were written without them: what a saved
-#: config that lacks one meant (from_dict).
+#: Settings added, or whose default changed, after run folders were written without them: what
+#: a saved config that lacks one meant (from_dict).
 ABSENT = {"noisy_input": False, "stuck_trials": None}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}

@@ -79,8 +79,10 @@ def stuck(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
     J by less than ``config.stuck_rtol`` relative to its start (a plateau of the predicted
     cost that warm starts do not leave)."""
     K = config.stuck_trials
-    last = [r for r in history if r.trial > 0][-K:] if K else []
-    return bool(last) and len(last) == K and all(
+    if not K:
+        return False
+    last = [r for r in history if r.trial > 0][-K:]
+    return len(last) == K and all(
         not r.success and r.J0 - r.J < config.stuck_rtol * abs(r.J0) for r in last)
 
 
