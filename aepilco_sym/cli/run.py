@@ -34,7 +34,8 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "stall_tol", "policy", "n_centres", "backend", "c_objective", "gp_stop_window",
             "gp_stop_rtol",
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
-            "stuck_trials", "stuck_rtol", "stuck_explore", "noisy_input")
+            "stuck_trials", "stuck_rtol", "stuck_explore", "stuck_explore_once",
+            "noisy_input")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -110,6 +111,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      help="PILCO: once the run is stuck, search on J plus the "
                      "information-gain term (alpha 'auto' at fraction F) until the first "
                      "success, instead of fresh starts (default: off)")
+    run.add_argument("--stuck-explore-once", action="store_true", default=None,
+                     help="with --stuck-explore: explore only in the trials where the run is "
+                     "stuck, exploiting in between")
     run.add_argument("--no-noisy-input", dest="noisy_input", action="store_false",
                      default=None,
                      help="predict the policy on the latent state, as the original package "

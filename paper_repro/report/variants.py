@@ -16,10 +16,10 @@ from .stats import paired_trials
 #: the variants compared, (new, old), and how the table names each
 PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"),
          ("reference-noisy", "reference"), ("reference-stuck", "reference-noisy"),
-         ("reference-explore", "reference-noisy"))
+         ("reference-explore", "reference-noisy"), ("reference-explore-once", "reference-noisy"))
 LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
           "reference-noisy": "noisy", "reference-stuck": "stuck",
-          "reference-explore": "explore"}
+          "reference-explore": "explore", "reference-explore-once": "explore-once"}
 TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-ramp": f"`reference-ramp` (150 reached over the first {BUDGET_RAMP} "
                             "trials)",
@@ -28,7 +28,9 @@ TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-stuck": "`reference-stuck` (`reference-noisy` with the stuck rule: "
                              "fresh starts once 3 failed trials barely lowered J)",
           "reference-explore": "`reference-explore` (`reference-noisy` whose stuck trials "
-                               "add the information-gain term until the first success)"}
+                               "add the information-gain term until the first success)",
+          "reference-explore-once": "`reference-explore-once` (`reference-noisy` that adds "
+                                    "the information-gain term in its stuck trials only)"}
 
 
 def _final(runs: list[RunRow]) -> str:

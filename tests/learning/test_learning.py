@@ -272,6 +272,10 @@ def test_a_stuck_pilco_run_explores_until_its_first_success():
     # once stuck it keeps exploring, even when the exploring trials lowered J a lot
     assert explores(flat + [_rec(4, 58.2, 40.0)], cfg)
     assert not explores(flat + [_rec(4, 58.2, 40.0, True)], cfg)  # solved: exploit
+    once = LearnerConfig(stuck_explore=0.1, stuck_explore_once=True)
+    assert explores(flat, once) and not explores(flat + [_rec(4, 58.2, 40.0)], once)
+    assert explores(flat + [_rec(4, 58.2, 40.0)] + [_rec(k, 58.2, 58.1) for k in (5, 6, 7)],
+                    once)  # stuck again: explores again
     assert not explores(flat, LearnerConfig())  # off by default
     assert not explores(flat, dataclasses.replace(cfg, method="aepilco", alpha=0.1))
     with pytest.raises(ValueError, match="stuck_explore must be > 0, got 0"):
