@@ -247,7 +247,7 @@ def test_a_stuck_run_also_searches_from_a_fresh_policy():
 
 
 def _rec(trial, J0, J, success=False):
-    return R(trial=trial, J0=J0, J=J, success=success)
+    return R(trial=trial, J0=J0, J=J, success=success, exploration="paper")
 
 
 @pytest.mark.parametrize("history, expected", [
@@ -273,9 +273,9 @@ def test_a_stuck_pilco_run_explores_until_its_first_success():
     assert explores(flat + [_rec(4, 58.2, 40.0)], cfg)
     assert not explores(flat + [_rec(4, 58.2, 40.0, True)], cfg)  # solved: exploit
     once = LearnerConfig(stuck_explore=0.1, stuck_explore_once=True)
-    assert explores(flat, once) and not explores(flat + [_rec(4, 58.2, 40.0)], once)
-    assert explores(flat + [_rec(4, 58.2, 40.0)] + [_rec(k, 58.2, 58.1) for k in (5, 6, 7)],
-                    once)  # stuck again: explores again
+    explored = R(**(vars(_rec(4, 52.2, 52.1)) | {"exploration": "info-gain"}))
+    assert explores(flat, once) and not explores(flat + [explored], once)  # exploit next
+    assert explores(flat + [explored, _rec(5, 58.2, 58.1)], once)  # still stuck: explore
     assert not explores(flat, LearnerConfig())  # off by default
     assert not explores(flat, dataclasses.replace(cfg, method="aepilco", alpha=0.1))
     with pytest.raises(ValueError, match="stuck_explore must be > 0, got 0"):
