@@ -88,10 +88,11 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: reference-stuck: reference-noisy with the stuck rule (LearnerConfig.stuck_trials), the
 #: learner's default; every other variant runs without the rule, as its grids did.
 #: reference-explore: reference-stuck whose stuck trials explore instead of starting afresh
-#: (LearnerConfig.stuck_explore = STUCK_EXPLORE).
+#: (LearnerConfig.stuck_explore = STUCK_EXPLORE); reference-explore-once explores only in
+#: the stuck trials (stuck_explore_once).
 #: (in the order the report writes their sections)
 VARIANTS = ("reference", "paper", "paper-gpstop", "reference-ramp", "reference-noisy",
-            "reference-stuck", "reference-explore")
+            "reference-stuck", "reference-explore", "reference-explore-once")
 #: ours: trial 1 searches ceil(150 / 8) = 19 line searches (about the paper's 20 on the
 #: double pendulum), trial k 19 k, the whole 150 from trial 8 on
 BUDGET_RAMP = 8
@@ -102,6 +103,9 @@ GP_STOP = (5, 1e-3)
 STUCK_TRIALS = 3
 #: the information-gain term's fraction in variant reference-explore (auto_alpha's default)
 STUCK_EXPLORE = 0.1
+#: the variants with the noisy-observation prediction; from the second on with the stuck
+#: rule, from the third on exploring when stuck
+NOISY = ("reference-noisy", "reference-stuck", "reference-explore", "reference-explore-once")
 
 #: paper 4.3 / Fig. 3: the fixed alphas compared per system (besides 0 = PILCO)
 FIG3_ALPHAS = {"cartpole": (0.1, 0.2, 0.3, 0.4), "pendubot": (0.002, 0.004, 0.005, 0.006),
@@ -175,8 +179,7 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          gp_max_iter=30 if quick else 300,
                          gp_stop_window=gp_stop[0], gp_stop_rtol=gp_stop[1],
                          stop_after_success=None if quick else s.stop_after_success,
-                         noisy_input=variant in ("reference-noisy", "reference-stuck",
-                                                 "reference-explore"),
-                         stuck_trials=STUCK_TRIALS if variant in ("reference-stuck",
-                                                                  "reference-explore") else None,
-                         stuck_explore=STUCK_EXPLORE if variant == "reference-explore" else None)
+                         noisy_input=variant in NOISY,
+                         stuck_trials=STUCK_TRIALS if variant in NOISY[1:] else None,
+                         stuck_explore=STUCK_EXPLORE if variant in NOISY[2:] else None,
+                         stuck_explore_once=variant == "reference-explore-once")

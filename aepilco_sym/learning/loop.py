@@ -87,10 +87,13 @@ def stuck(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
 def explores(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
     """Whether the next trial of a PILCO run with ``config.stuck_explore`` adds the
     information-gain term: from the first trial at which the run was stuck (``stuck`` on the
-    records before it) until its first success."""
+    records before it) until its first success; with ``stuck_explore_once`` only while it is
+    stuck."""
     if config.stuck_explore is None or config.method != "pilco" \
             or any(r.success for r in history if r.trial > 0):
         return False
+    if config.stuck_explore_once:
+        return stuck(history, config)
     return any(stuck(history[:i], config) for i in range(len(history) + 1))
 
 
