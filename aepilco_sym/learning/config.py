@@ -124,10 +124,9 @@ class LearnerConfig:
     starts: exploration on demand, where the model's own uncertainty is the only signal left
     on the plateau. None = off."""
     stuck_explore_once: bool = False
-    """With ``stuck_explore``: explore only in the trials where the run is stuck (``stuck``),
-    exploiting in between. An exploring search lowers J (its term included) by far more than
-    ``stuck_rtol``, which ends the stuck window, so a run that stays stuck explores once
-    every ``stuck_trials`` + 1 trials."""
+    """With ``stuck_explore``: a stuck run explores in every other trial and exploits in
+    between (a trial explores when the run is stuck and the trial before it did not
+    explore), instead of exploring in every trial until the first success."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None

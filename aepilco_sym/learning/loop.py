@@ -87,13 +87,13 @@ def stuck(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
 def explores(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
     """Whether the next trial of a PILCO run with ``config.stuck_explore`` adds the
     information-gain term: from the first trial at which the run was stuck (``stuck`` on the
-    records before it) until its first success; with ``stuck_explore_once`` only while it is
-    stuck."""
+    records before it) until its first success; with ``stuck_explore_once`` in every other
+    trial while it is stuck (not after a trial that explored)."""
     if config.stuck_explore is None or config.method != "pilco" \
             or any(r.success for r in history if r.trial > 0):
         return False
     if config.stuck_explore_once:
-        return stuck(history, config)
+        return stuck(history, config) and history[-1].exploration != "info-gain"
     return any(stuck(history[:i], config) for i in range(len(history) + 1))
 
 
