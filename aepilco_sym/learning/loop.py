@@ -88,15 +88,18 @@ def stuck(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
 
 def explores(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
     """Whether the next trial of a PILCO run with ``config.stuck_explore`` adds the
-    information-gain term: from the first trial at which the run was stuck (``stuck`` on the
-    records before it) until its first success; with ``stuck_explore_once`` in every other
-    trial while it is stuck (not after a trial that explored)."""
+    information-gain term: from the first trial at which the run is stuck (``stuck``) until
+    its first success; with ``stuck_explore_once`` in every other trial while it is stuck
+    (not after a trial that explored). A PILCO trial explored when its record's alpha is > 0
+    (PILCO's own weight is 0)."""
+    controlled = [r for r in history if r.trial > 0]
     if config.stuck_explore is None or config.method != "pilco" \
-            or any(r.success for r in history if r.trial > 0):
+            or any(r.success for r in controlled):
         return False
+    explored = bool(controlled) and controlled[-1].alpha > 0
     if config.stuck_explore_once:
-        return stuck(history, config) and history[-1].exploration != "info-gain"
-    return any(stuck(history[:i], config) for i in range(len(history) + 1))
+        return not explored and stuck(history, config)
+    return explored or stuck(history, config)
 
 
 def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, cb,

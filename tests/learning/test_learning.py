@@ -246,8 +246,8 @@ def test_a_stuck_run_also_searches_from_a_fresh_policy():
     assert res.n_eval == len(res.history) > warm.n_eval  # both searches counted
 
 
-def _rec(trial, J0, J, success=False):
-    return R(trial=trial, J0=J0, J=J, success=success, exploration="paper")
+def _rec(trial, J0, J, success=False, alpha=0.0):
+    return R(trial=trial, J0=J0, J=J, success=success, alpha=alpha)
 
 
 @pytest.mark.parametrize("history, expected", [
@@ -270,10 +270,10 @@ def test_a_stuck_pilco_run_explores_until_its_first_success():
     flat = [_rec(0, math.nan, math.nan)] + [_rec(k, 58.2, 58.1) for k in (1, 2, 3)]
     assert explores(flat, cfg) and not explores(flat[:3], cfg)
     # once stuck it keeps exploring, even when the exploring trials lowered J a lot
-    assert explores(flat + [_rec(4, 58.2, 40.0)], cfg)
-    assert not explores(flat + [_rec(4, 58.2, 40.0, True)], cfg)  # solved: exploit
+    assert explores(flat + [_rec(4, 58.2, 40.0, alpha=0.007)], cfg)
+    assert not explores(flat + [_rec(4, 58.2, 40.0, True, alpha=0.007)], cfg)  # solved
     once = LearnerConfig(stuck_explore=0.1, stuck_explore_once=True)
-    explored = R(**(vars(_rec(4, 52.2, 52.1)) | {"exploration": "info-gain"}))
+    explored = _rec(4, 52.2, 52.1, alpha=0.007)
     assert explores(flat, once) and not explores(flat + [explored], once)  # exploit next
     assert explores(flat + [explored, _rec(5, 58.2, 58.1)], once)  # still stuck: explore
     assert not explores(flat, LearnerConfig())  # off by default
