@@ -12,13 +12,17 @@ have made. Prints every run that fires: its first success, and the trials that f
 import argparse
 import json
 from pathlib import Path
+from types import SimpleNamespace
+
+from aepilco_sym.learning import LearnerConfig
+from aepilco_sym.learning.loop import stuck
 
 
 def fires(rows: list[dict], K: int, rtol: float) -> list[int]:
-    def stuck(r):
-        return not r["success"] and r["J0"] - r["J"] < rtol * abs(r["J0"])
-    return [rows[i]["trial"] for i in range(K, len(rows))
-            if all(stuck(rows[j]) for j in range(i - K, i))]
+    """The trials of one run's records (trial 0 included) at which the rule fires."""
+    cfg = LearnerConfig(stuck_trials=K, stuck_rtol=rtol)
+    recs = [SimpleNamespace(**r) for r in rows]
+    return [r.trial for i, r in enumerate(recs) if i > 0 and stuck(recs[:i], cfg)]
 
 
 def main() -> None:
@@ -29,10 +33,10 @@ def main() -> None:
     a = ap.parse_args()
     for d in a.dirs:
         for f in sorted(d.glob("*/*/*/seed*/trials.jsonl")):
-            rows = [json.loads(line) for line in f.read_text().splitlines()][1:]
+            rows = [json.loads(line) for line in f.read_text().splitlines()]
             hit = fires(rows, a.k, a.rtol)
             if hit:
-                first = next((r["trial"] for r in rows if r["success"]), None)
+                first = next((r["trial"] for r in rows[1:] if r["success"]), None)
                 print(f"{f.parent.relative_to(d)}: first success {first}; fires at "
                       f"{', '.join(map(str, hit))}")
 
