@@ -112,8 +112,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "information-gain term (alpha 'auto' at fraction F) until the first "
                      "success, instead of fresh starts (default: off)")
     run.add_argument("--stuck-explore-once", action="store_true", default=None,
-                     help="with --stuck-explore: explore only in the trials where the run is "
-                     "stuck, exploiting in between")
+                     help="with --stuck-explore: explore in every other trial while the run "
+                     "is stuck, exploiting in between")
     run.add_argument("--no-noisy-input", dest="noisy_input", action="store_false",
                      default=None,
                      help="predict the policy on the latent state, as the original package "
