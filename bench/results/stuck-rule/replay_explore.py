@@ -14,15 +14,12 @@ import time
 
 import numpy as np
 
-from aepilco_sym.gp.model import fitc_from_hyp
-from aepilco_sym.gp.settings import GPTrainSettings
 from aepilco_sym.learning.auto_alpha import auto_alpha
-from aepilco_sym.learning.loop import data_from_rollouts
 from aepilco_sym.learning.optimizer import optimize_policy
 from aepilco_sym.objective.numeric import make_objective
 from aepilco_sym.plant import simulate
 from aepilco_sym.policy.make import actions
-from aepilco_sym.runs.folder import load_trials, read_run
+from aepilco_sym.runs.folder import read_run
 from aepilco_sym.runs.replay import replay_trial
 
 
@@ -31,10 +28,7 @@ def main() -> None:
     rp = replay_trial(run, k)
     cfg = rp.config
     p = read_run(run).load_problem()
-    recs = load_trials(run)
-    X, Y = data_from_rollouts(p, [r for prev in recs[:k] for r in prev.rollouts])
-    gp = fitc_from_hyp(X, Y, rp.record.Xu, rp.record.hyp,
-                       GPTrainSettings(max_iter=cfg.fitc_max_iter))
+    gp = rp.objective.gp  # trial k's GP, rebuilt from the run folder by replay_trial
 
     def real(policy, th, n=20):
         rng = np.random.default_rng(7)
@@ -48,7 +42,7 @@ def main() -> None:
 
     t = time.perf_counter()
     r0 = rp.search()
-    print(f"trial {k} N={len(X)}: pilco warm {r0.J0:.2f}->{r0.J:.2f} "
+    print(f"trial {k} N={rp.record.n_train}: pilco warm {r0.J0:.2f}->{r0.J:.2f} "
           f"({time.perf_counter() - t:.0f}s); {real(rp.objective.policy, r0.theta)}",
           flush=True)
     for f in fracs:
