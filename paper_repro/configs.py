@@ -90,9 +90,13 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: reference-explore: reference-stuck whose stuck trials explore instead of starting afresh
 #: (LearnerConfig.stuck_explore = STUCK_EXPLORE); reference-explore-once explores only in
 #: the stuck trials (stuck_explore_once).
+#: reference-gpramp: reference-stuck with FITC's iterations ramped in after the switch
+#: (LearnerConfig.fitc_ramp), the speed issue's no-jump candidate, paired against the
+#: default's grids.
 #: (in the order the report writes their sections)
 VARIANTS = ("reference", "paper", "paper-gpstop", "reference-ramp", "reference-noisy",
-            "reference-stuck", "reference-explore", "reference-explore-once")
+            "reference-stuck", "reference-explore", "reference-explore-once",
+            "reference-gpramp")
 #: ours: trial 1 searches ceil(150 / 8) = 19 line searches (about the paper's 20 on the
 #: double pendulum), trial k 19 k, the whole 150 from trial 8 on
 BUDGET_RAMP = 8
@@ -170,6 +174,9 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     # the search by name, so the reproduction does not follow a later change of the
     # learner's default: "bfgs-wp", the one every committed grid ran with
     gp_stop = GP_STOP if variant == "paper-gpstop" else (None, 1e-3)
+    ramp = variant == "reference-gpramp"
+    if ramp:  # otherwise reference-stuck's settings
+        variant = "reference-stuck"
     return LearnerConfig(optimizer="bfgs-wp", method=learner_method, alpha=alpha,
                          alpha_decay=decay, literal_sign=literal, exploration=exploration,
                          trials=trials, seed=seed,
@@ -178,6 +185,7 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          n_centres=centres, fitc_max_iter=10 if quick else 100,
                          gp_max_iter=30 if quick else 300,
                          gp_stop_window=gp_stop[0], gp_stop_rtol=gp_stop[1],
+                         fitc_ramp=ramp,
                          stop_after_success=None if quick else s.stop_after_success,
                          noisy_input=variant in NOISY,
                          stuck_trials=STUCK_TRIALS if variant in NOISY[1:] else None,

@@ -32,7 +32,7 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "trials", "n_random", "seed",
             "stop_after_success", "optimizer", "max_iter", "budget_ramp", "stall_window",
             "stall_tol", "policy", "n_centres", "backend", "c_objective", "gp_stop_window",
-            "gp_stop_rtol",
+            "gp_stop_rtol", "fitc_ramp",
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
             "stuck_trials", "stuck_rtol", "stuck_explore", "stuck_explore_once",
             "noisy_input")
@@ -128,6 +128,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "iteration (300 full GP, 100 FITC)")
     run.add_argument("--gp-stop-rtol", type=finite("--gp-stop-rtol"), metavar="TOL",
                      help="default 1e-3")
+    run.add_argument("--fitc-ramp", action="store_true", default=None,
+                     help="GP training: cap FITC's iterations by the share of points the "
+                     "inducing inputs leave out, ceil(100 (N - M) / M), so that the first "
+                     "sparse fits cost about what the full GP did (default: 100 always)")
     run.add_argument("--policy", choices=POLICY_KINDS, help="default rbf")
     run.add_argument("--n-centres", type=int_at_least("--n-centres"), default=None)
     run.add_argument("--backend", choices=RUNTIME_BACKENDS,

@@ -29,7 +29,7 @@ METHODS = ("pilco", "aepilco")
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
 #: Settings added, or whose default changed, after run folders were written without them: what
 #: a saved config that lacks one meant (from_dict).
-ABSENT = {"noisy_input": False, "stuck_trials": None}
+ABSENT = {"noisy_input": False, "stuck_trials": None, "fitc_ramp": False}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
 
@@ -140,6 +140,13 @@ class LearnerConfig:
     """GP hyperparameter optimiser iterations (full GP)."""
     fitc_max_iter: int = 100
     """Iterations of the joint FITC optimisation (inducing inputs + hyperparameters)."""
+    fitc_ramp: bool = False
+    """Cap FITC's iterations at N points and M inducing inputs by the share of points the
+    inducing inputs leave out: ceil(fitc_max_iter * (N - M) / M), the whole cap from N = 2M.
+    The first sparse fit starts from the full GP's hyperparameters with M of the N points
+    as inducing inputs, which is exact at N = M, so it has little to learn; without the
+    ramp it runs fitc_max_iter iterations at about 20x the full GP's cost per iteration
+    (bench/results/gp-training/switch-ramp.txt)."""
     gp_stop_window: int | None = None
     """GP training's progress rule (full GP and FITC): end a fit once this many L-BFGS-B
     iterations lowered its objective by less than ``gp_stop_rtol`` relative, so a warm refit
@@ -273,11 +280,17 @@ class LearnerConfig:
         """The search's progress rule for optimize_policy, or None."""
         return None if self.stall_window is None else (self.stall_window, self.stall_tol)
 
-    def gp_settings(self, sparse: bool) -> GPTrainSettings:
-        """GP training settings of a trial: the iteration cap of the model kind (full or
-        FITC) and the progress rule."""
-        return GPTrainSettings(max_iter=self.fitc_max_iter if sparse else self.gp_max_iter,
-                               stop_window=self.gp_stop_window, stop_rtol=self.gp_stop_rtol)
+    def gp_settings(self, n: int, n_inducing: int) -> GPTrainSettings:
+        """GP training settings of a trial on ``n`` points: the iteration cap of the model
+        kind (full GP, or FITC once n > n_inducing, ramped by ``fitc_ramp``) and the
+        progress rule."""
+        cap = self.gp_max_iter
+        if n > n_inducing:
+            cap = self.fitc_max_iter
+            if self.fitc_ramp:
+                cap = min(cap, math.ceil(cap * (n - n_inducing) / n_inducing))
+        return GPTrainSettings(max_iter=cap, stop_window=self.gp_stop_window,
+                               stop_rtol=self.gp_stop_rtol)
 
     def success_rule(self) -> SuccessRule:
         return SuccessRule(self.success_threshold, self.success_hold)

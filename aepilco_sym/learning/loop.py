@@ -197,7 +197,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         t = time.perf_counter()
         sparse = len(X) > p.n_inducing
         gp = fit_gp(X, Y, seed=config.seed + k, hyp0=hyp, n_inducing=p.n_inducing,
-                    settings=config.gp_settings(sparse),
+                    settings=config.gp_settings(len(X), p.n_inducing),
                     Xu0=Xu if (sparse and Xu is not None) else None)
         t_gp = time.perf_counter() - t
         explore = explores(history, config)  # exploration on demand: a stuck PILCO run

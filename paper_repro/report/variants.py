@@ -16,10 +16,12 @@ from .stats import paired_trials
 #: the variants compared, (new, old), and how the table names each
 PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"),
          ("reference-noisy", "reference"), ("reference-stuck", "reference-noisy"),
-         ("reference-explore", "reference-noisy"), ("reference-explore-once", "reference-noisy"))
+         ("reference-explore", "reference-noisy"), ("reference-explore-once", "reference-noisy"),
+         ("reference-gpramp", "reference-noisy"))
 LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
           "reference-noisy": "noisy", "reference-stuck": "stuck",
-          "reference-explore": "explore", "reference-explore-once": "explore-once"}
+          "reference-explore": "explore", "reference-explore-once": "explore-once",
+          "reference-gpramp": "gp-ramp"}
 TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-ramp": f"`reference-ramp` (150 reached over the first {BUDGET_RAMP} "
                             "trials)",
@@ -30,7 +32,9 @@ TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-explore": "`reference-explore` (`reference-noisy` whose stuck trials "
                                "add the information-gain term until the first success)",
           "reference-explore-once": "`reference-explore-once` (`reference-noisy` that adds "
-                                    "the information-gain term in its stuck trials only)"}
+                                    "the information-gain term in its stuck trials only)",
+          "reference-gpramp": "`reference-gpramp` (`reference-stuck` with FITC's iterations "
+                              "ramped in after the switch: ceil(100 (N - M) / M))"}
 
 
 def _final(runs: list[RunRow]) -> str:

@@ -56,9 +56,36 @@ def test_the_loop_trains_the_gp_with_the_configured_progress_rule(monkeypatch):
                         gp_stop_window=4, gp_stop_rtol=2e-3)
     list(learn(CARTPOLE, cfg))
     assert seen == [GPTrainSettings(max_iter=40, stop_window=4, stop_rtol=2e-3)]
-    assert cfg.gp_settings(sparse=True) == GPTrainSettings(max_iter=100, stop_window=4,
-                                                           stop_rtol=2e-3)
-    assert LearnerConfig().gp_settings(sparse=False).progress() is None  # default: no rule
+    assert cfg.gp_settings(301, 300) == GPTrainSettings(max_iter=100, stop_window=4,
+                                                        stop_rtol=2e-3)
+    assert LearnerConfig().gp_settings(300, 300).progress() is None  # default: no rule
+
+
+def test_fitc_ramp_caps_the_first_sparse_fits_by_the_points_left_out():
+    """ceil(fitc_max_iter (N - M) / M), the whole cap from N = 2M; the full GP's unchanged."""
+    on = LearnerConfig(fitc_ramp=True)
+    caps = {n: on.gp_settings(n, 300).max_iter for n in (280, 300, 301, 320, 450, 599, 600,
+                                                          2400)}
+    assert caps == {280: 300, 300: 300, 301: 1, 320: 7, 450: 50, 599: 100, 600: 100,
+                    2400: 100}
+    assert {LearnerConfig().gp_settings(n, 300).max_iter for n in (301, 320, 2400)} == {100}
+
+
+def test_the_learner_trains_fitc_with_the_ramped_cap(monkeypatch):
+    """Past the switch the learner asks fit_gp for the cap of its data size."""
+    from aepilco_sym.learning import loop
+
+    seen, real = [], loop.fit_gp
+
+    def spy(X, Y, **kw):
+        seen.append((len(X), kw["n_inducing"], kw["settings"].max_iter))
+        return real(X, Y, **kw)
+
+    monkeypatch.setattr(loop, "fit_gp", spy)
+    p = dataclasses.replace(CARTPOLE, n_inducing=50)  # the switch inside two short trials
+    list(learn(p, LearnerConfig(trials=2, max_iter=2, n_centres=5, fitc_ramp=True,
+                                fitc_max_iter=20)))
+    assert seen == [(40, 50, 300), (80, 50, 12)]  # full GP, then FITC at ceil(20 * 30 / 50)
 
 
 def test_aepilco_without_a_weight_is_a_clear_error():
