@@ -91,8 +91,8 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: (LearnerConfig.stuck_explore = STUCK_EXPLORE); reference-explore-once explores only in
 #: the stuck trials (stuck_explore_once).
 #: reference-gpramp: reference-stuck with FITC's iterations ramped in after the switch
-#: (LearnerConfig.fitc_ramp), the speed issue's no-jump candidate, paired against the
-#: default's grids.
+#: (LearnerConfig.fitc_ramp), the speed issue's no-jump candidate, paired against
+#: reference-stuck runs started from its own trials before the switch (paper_repro/NOTES.md).
 #: (in the order the report writes their sections)
 VARIANTS = ("reference", "paper", "paper-gpstop", "reference-ramp", "reference-noisy",
             "reference-stuck", "reference-explore", "reference-explore-once",

@@ -253,3 +253,31 @@ def test_cpu_seconds_per_trial_name_the_runs_that_recorded_them():
     assert _median_of([1.0, 3.0]) == "2.0"
     assert _median_of([1.0, 2.0, None]) == "1.5 (2 runs)"  # an older run has no record
     assert _median_of([None, None]) == "-"
+
+
+def test_pair_prefix_takes_the_trials_before_the_switch_and_only_then(tmp_path):
+    """The pair starts with FROM's trials up to the first fit on more than n_inducing points,
+    in a folder whose settings are TO's; variants that differ in more than fitc_ramp are
+    refused."""
+    from paper_repro import pair_prefix
+
+    src = tmp_path / "reference-gpramp" / "double_pendulum" / "pilco" / "seed4"
+    src.mkdir(parents=True)
+    cfg = make_config("double_pendulum", "pilco", 4, variant="reference-gpramp").to_dict()
+    (src / "config.json").write_text(json.dumps({"problem": "double_pendulum",
+                                                 "config": cfg}))
+    n = [30, 300, 330, 360]
+    (src / "trials.jsonl").write_text("".join(json.dumps({"trial": k, "n_train": v}) + "\n"
+                                              for k, v in enumerate(n)))
+    for k in range(len(n)):
+        (src / f"trial_{k:03d}.npz").write_bytes(b"x%d" % k)
+    print(pair_prefix.pair(tmp_path, "reference-gpramp", "reference-stuck", "double_pendulum",
+                           4, {"fitc_ramp"}))
+    dst = tmp_path / "reference-stuck" / "double_pendulum" / "pilco" / "seed4"
+    assert [json.loads(x)["n_train"] for x in (dst / "trials.jsonl").read_text().splitlines()] \
+        == [30, 300]
+    assert sorted(p.name for p in dst.glob("*.npz")) == ["trial_000.npz", "trial_001.npz"]
+    assert json.loads((dst / "config.json").read_text())["config"]["fitc_ramp"] is False
+    with pytest.raises(SystemExit, match="stuck_trials"):
+        pair_prefix.pair(tmp_path, "reference-gpramp", "reference-noisy", "double_pendulum", 4,
+                         {"fitc_ramp"})

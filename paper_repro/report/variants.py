@@ -2,8 +2,9 @@
 the learner's default budget, the policy predicted on the latent state) against `paper` (the
 paper's budgets), `reference-ramp` (150 reached
 over the first trials) against each of them, `reference-noisy` (the policy predicted on
-noisy observations) against `reference`, and `reference-stuck` (with the stuck rule) against
-`reference-noisy`."""
+noisy observations) against `reference`, `reference-stuck` (with the stuck rule) against
+`reference-noisy`, and `reference-gpramp` (FITC's iterations ramped in) against
+`reference-stuck`."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from .stats import paired_trials
 PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"),
          ("reference-noisy", "reference"), ("reference-stuck", "reference-noisy"),
          ("reference-explore", "reference-noisy"), ("reference-explore-once", "reference-noisy"),
-         ("reference-gpramp", "reference-noisy"))
+         ("reference-gpramp", "reference-stuck"))
 LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
           "reference-noisy": "noisy", "reference-stuck": "stuck",
           "reference-explore": "explore", "reference-explore-once": "explore-once",
