@@ -41,22 +41,14 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # rollout_data
 
 import numpy as np  # noqa: E402
-from rollout_data import random_data  # noqa: E402
+from rollout_data import held_out_log_density, random_data  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 from aepilco_sym.gp import GPTrainSettings  # noqa: E402
 from aepilco_sym.gp.model import fit_gp  # noqa: E402
-from aepilco_sym.gp.predict import predict  # noqa: E402
 from aepilco_sym.learning import LearnerConfig  # noqa: E402
 from aepilco_sym.native import set_block_threads  # noqa: E402
 from aepilco_sym.problems import get_problem  # noqa: E402
-
-
-def log_density(gp, X, Y) -> np.ndarray:
-    """Mean held-out log N(y | mu, var_latent + sn^2) per output."""
-    mu, var = predict(gp.X, gp.beta, gp.iK, gp.hyp, X)
-    var = var + np.exp(2 * gp.hyp[-1])
-    return np.mean(-0.5 * (np.log(2 * np.pi * var) + (Y - mu) ** 2 / var), axis=0)
 
 
 def main() -> int:
@@ -103,7 +95,7 @@ def main() -> int:
                     print(f"{name} {what}: the fit on {threads} threads differs from the fit "
                           f"on {args.threads[0]}", file=sys.stderr)
                     return 1
-                ld = log_density(gp, Xt, Yt)
+                ld = held_out_log_density(gp, Xt, Yt)
                 print(f"{name:>9} {what:>5} {threads:7d} {sec:8.1f} {gp.train_evals:6d} "
                       f"{ref_s / sec:7.2f}x   " + " ".join(f"{v:8.3f}" for v in ld)
                       + f"   mean {ld.mean():.3f}", flush=True)

@@ -1,9 +1,11 @@
-"""Random-rollout training data for the benchmarks (as the learner's first trial)."""
+"""Random-rollout training data for the benchmarks (as the learner's first trial), and the
+held-out score of a GP fitted to it."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from aepilco_sym.gp.predict import predict
 from aepilco_sym.learning.loop import data_from_rollouts
 from aepilco_sym.plant import random_policy, simulate
 
@@ -18,3 +20,11 @@ def random_data(p, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.nda
         count += p.horizon
     X, Y = data_from_rollouts(p, rolls)
     return X[:n], Y[:n]
+
+
+def held_out_log_density(gp, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Mean log N(y | mu, var_latent + sn^2) of held-out X (n, D), Y (n, E) under ``gp``,
+    per output (E,); higher is better."""
+    mu, var = predict(gp.X, gp.beta, gp.iK, gp.hyp, X)
+    var = var + np.exp(2 * gp.hyp[-1])
+    return np.mean(-0.5 * (np.log(2 * np.pi * var) + (Y - mu) ** 2 / var), axis=0)

@@ -23,20 +23,17 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # bench/: rollout_data
 
 import numpy as np  # noqa: E402
-from rollout_data import random_data  # noqa: E402
+from rollout_data import held_out_log_density, random_data  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 from aepilco_sym.gp.model import fit_gp  # noqa: E402
-from aepilco_sym.gp.predict import predict  # noqa: E402
 from aepilco_sym.learning import LearnerConfig  # noqa: E402
 from aepilco_sym.native import set_block_threads  # noqa: E402
 from aepilco_sym.problems import get_problem  # noqa: E402
 
 
 def log_density(gp, X, Y) -> float:
-    mu, var = predict(gp.X, gp.beta, gp.iK, gp.hyp, X)
-    var = var + np.exp(2 * gp.hyp[-1])
-    return float(np.mean(-0.5 * (np.log(2 * np.pi * var) + (Y - mu) ** 2 / var)))
+    return float(held_out_log_density(gp, X, Y).mean())
 
 
 def main(system: str, step: int, n0: int, n1: int) -> None:
