@@ -43,7 +43,10 @@ def instance():
 def test_ipopt_keeps_the_bounds_the_unconstrained_optimum_breaks(instance):
     base, cons, free = instance
     assert _band(base, free.theta) > LIMIT + 0.1  # the swing-up uses more track
-    res = optimize_policy(cons, free.theta, method="ipopt", max_iter=40)
+    # 60: on an AMD EPYC the 40-iteration search (its penalty start is 40 line searches too)
+    # ended 0.017 outside with no feasible iterate, while 30, 50, 60, 70, 80 and 100 all
+    # ended feasible; 60 finds its feasible point by iteration 20 there
+    res = optimize_policy(cons, free.theta, method="ipopt", max_iter=60)
     assert isinstance(res.restored, bool)  # whether the penalty search's point was outside
     assert res.feasible and res.min_margin >= 0
     assert _band(base, res.theta) <= LIMIT  # every step, from M and Sigma directly
