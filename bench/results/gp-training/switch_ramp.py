@@ -1,7 +1,8 @@
 """GP training across the switch to FITC, chained as the learner refits: LearnerConfig's
 fixed FITC budget against its ramp (fitc_ramp).
 
-Usage (repository root):  python bench/results/gp-training/switch_ramp.py SYSTEM STEP N0 N1
+Usage (repository root):
+    python bench/results/gp-training/switch_ramp.py SYSTEM STEP N0 N1 [THREADS]
 
 Random-rollout data of SYSTEM (bench/rollout_data.py, seed 0) and 600 held-out transitions
 from other rollouts. Each rule fits N = N0, N0 + STEP, ..., N1 points in turn, every fit
@@ -10,7 +11,7 @@ the cap LearnerConfig.gp_settings gives; the first sparse fit starts, as the lea
 the full GP's hyperparameters and a random subset of the points as inducing inputs. Prints
 per fit: the model, its cap, objective evaluations, wall seconds and the held-out mean log
 predictive density over the outputs (latent variance plus noise; higher is better). One
-BLAS thread, one training thread.
+BLAS thread; THREADS training threads (default 1; the learner's default is every core).
 """
 
 import os
@@ -36,14 +37,15 @@ def log_density(gp, X, Y) -> float:
     return float(held_out_log_density(gp, X, Y).mean())
 
 
-def main(system: str, step: int, n0: int, n1: int) -> None:
+def main(system: str, step: int, n0: int, n1: int, threads: int = 1) -> None:
     threadpool_limits(1)
-    set_block_threads(1)
+    set_block_threads(threads)
     p = get_problem(system)
     rng = np.random.default_rng(0)
     X, Y = random_data(p, n1, rng)
     Xt, Yt = random_data(p, 600, rng)
-    print(f"{system}: FITC M = {p.n_inducing}, warm chain N = {n0}..{n1} step {step}")
+    print(f"{system}: FITC M = {p.n_inducing}, warm chain N = {n0}..{n1} step {step}, "
+          f"{threads} training thread(s)")
     for rule in ("fixed", "ramp"):
         cfg = LearnerConfig(fitc_ramp=rule == "ramp")
         hyp = Xu = None
@@ -60,4 +62,4 @@ def main(system: str, step: int, n0: int, n1: int) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], *map(int, sys.argv[2:5]))
+    main(sys.argv[1], *map(int, sys.argv[2:6]))
