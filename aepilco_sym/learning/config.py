@@ -145,8 +145,8 @@ class LearnerConfig:
     inducing inputs leave out: ceil(fitc_max_iter * (N - M) / M), the whole cap from N = 2M.
     The first sparse fit starts from the full GP's hyperparameters with M of the N points
     as inducing inputs, which is exact at N = M, so it has little to learn; without the
-    ramp it runs fitc_max_iter iterations at about 20x the full GP's cost per iteration
-    (bench/results/gp-training/switch-ramp.txt)."""
+    ramp it runs fitc_max_iter iterations at about 30x the full GP's cost per evaluation
+    (cart pole, N = 320 against 280: bench/results/gp-training/switch-ramp.txt)."""
     gp_stop_window: int | None = None
     """GP training's progress rule (full GP and FITC): end a fit once this many L-BFGS-B
     iterations lowered its objective by less than ``gp_stop_rtol`` relative, so a warm refit
