@@ -128,10 +128,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "iteration (300 full GP, 100 FITC)")
     run.add_argument("--gp-stop-rtol", type=finite("--gp-stop-rtol"), metavar="TOL",
                      help="default 1e-3")
-    run.add_argument("--fitc-ramp", action="store_true", default=None,
-                     help="GP training: cap FITC's iterations by the share of points the "
-                     "inducing inputs leave out, ceil(100 (N - M) / M), so that the first "
-                     "sparse fits cost about what the full GP did (default: 100 always)")
+    run.add_argument("--no-fitc-ramp", dest="fitc_ramp", action="store_false", default=None,
+                     help="GP training: 100 FITC iterations at every N (default: capped by "
+                     "the share of points the inducing inputs leave out, ceil(100 (N - M) / "
+                     "M), so that the first sparse fits cost about what the full GP did)")
+    run.add_argument("--fitc-ramp", dest="fitc_ramp", action="store_true", default=None,
+                     help=argparse.SUPPRESS)  # the default now; commands written before run
     run.add_argument("--policy", choices=POLICY_KINDS, help="default rbf")
     run.add_argument("--n-centres", type=int_at_least("--n-centres"), default=None)
     run.add_argument("--backend", choices=RUNTIME_BACKENDS,
@@ -171,7 +173,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def _option(setting: str) -> str:
     """The option name of a setting (--constraint is repeated into 'constraints')."""
     named = {"constraints": "constraint", "n_random": "random-rollouts",
-             "fresh_start": "no-fresh-start", "noisy_input": "no-noisy-input"}
+             "fresh_start": "no-fresh-start", "noisy_input": "no-noisy-input",
+             "fitc_ramp": "no-fitc-ramp"}
     return named.get(setting, setting.replace("_", "-"))
 
 

@@ -140,9 +140,10 @@ class LearnerConfig:
     """GP hyperparameter optimiser iterations (full GP)."""
     fitc_max_iter: int = 100
     """Iterations of the joint FITC optimisation (inducing inputs + hyperparameters)."""
-    fitc_ramp: bool = False
+    fitc_ramp: bool = True
     """Cap FITC's iterations at N points and M inducing inputs by the share of points the
-    inducing inputs leave out: ceil(fitc_max_iter * (N - M) / M), the whole cap from N = 2M.
+    inducing inputs leave out: ceil(fitc_max_iter * (N - M) / M), the whole cap from N = 2M
+    (False: fitc_max_iter at every N, as before 2026-12-20; folders written before read so).
     The first sparse fit starts from the full GP's hyperparameters with M of the N points
     as inducing inputs, which is exact at N = M, so it has little to learn; without the
     ramp it runs fitc_max_iter iterations at about 30x the full GP's cost per evaluation

@@ -196,12 +196,14 @@ def test_random_rollouts_option(tmp_path, capsys):
     out = tmp_path / "run"
     assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--random-rollouts", "2",
                     "--no-fresh-start", "--no-noisy-input", "--stuck-trials", "0",
+                    "--no-fitc-ramp",
                     "--out", str(out), "--no-plots"]) == 0
     recs = folder.load_trials(out)
     assert folder.read_run(out).config.n_random == 2
     assert folder.read_run(out).config.fresh_start is False
     assert folder.read_run(out).config.stuck_trials == 0
     assert folder.read_run(out).config.noisy_input is False
+    assert folder.read_run(out).config.fitc_ramp is False
     # the replayed search sees the same (latent-state) objective
     np.testing.assert_array_equal(replay_trial(out, 1).search().theta, recs[1].theta)
     assert len(recs[0].rollouts) == 2 and recs[1].n_train == 2 * 40

@@ -56,19 +56,20 @@ def test_the_loop_trains_the_gp_with_the_configured_progress_rule(monkeypatch):
                         gp_stop_window=4, gp_stop_rtol=2e-3)
     list(learn(CARTPOLE, cfg))
     assert seen == [GPTrainSettings(max_iter=40, stop_window=4, stop_rtol=2e-3)]
-    assert cfg.gp_settings(301, 300) == GPTrainSettings(max_iter=100, stop_window=4,
+    assert cfg.gp_settings(600, 300) == GPTrainSettings(max_iter=100, stop_window=4,
                                                         stop_rtol=2e-3)
     assert LearnerConfig().gp_settings(300, 300).progress() is None  # default: no rule
 
 
 def test_fitc_ramp_caps_the_first_sparse_fits_by_the_points_left_out():
     """ceil(fitc_max_iter (N - M) / M), the whole cap from N = 2M; the full GP's unchanged."""
-    on = LearnerConfig(fitc_ramp=True)
+    on = LearnerConfig()  # the default since 2026-12-20
     caps = {n: on.gp_settings(n, 300).max_iter for n in (280, 300, 301, 320, 450, 599, 600,
                                                           2400)}
     assert caps == {280: 300, 300: 300, 301: 1, 320: 7, 450: 50, 599: 100, 600: 100,
                     2400: 100}
-    assert {LearnerConfig().gp_settings(n, 300).max_iter for n in (301, 320, 2400)} == {100}
+    off = LearnerConfig(fitc_ramp=False)
+    assert {off.gp_settings(n, 300).max_iter for n in (301, 320, 2400)} == {100}
 
 
 def test_the_learner_trains_fitc_with_the_ramped_cap(monkeypatch):

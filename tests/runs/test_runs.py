@@ -113,6 +113,8 @@ def test_old_config_json_is_read(tmp_path):
     saved = folder.read_run(tmp_path)
     assert saved.problem == "pendubot" and saved.problem_source == "pendubot"
     assert saved.config.backend == "graph" and saved.load_problem() == PENDUBOT
+    # settings whose default changed since read as the folder had them: off
+    assert (saved.config.noisy_input, saved.config.fitc_ramp) == (False, False)
 
 
 def test_a_changed_builtin_is_not_reloaded_as_the_builtin(tmp_path):
