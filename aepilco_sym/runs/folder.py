@@ -5,7 +5,8 @@ a trial counts as finished once its line is in trials.jsonl (written after its .
 
 config.json holds the system (its name, and the spec that loads it again: a built-in name,
 FILE.py:NAME or module:NAME), the Gymnasium environment id the run learns through (null: the
-built-in plant), the LearnerConfig, package versions and the git commit.
+built-in plant), the LearnerConfig, package versions, the machine (processor and BLAS
+kernels: round-off differs between them) and the git commit.
 ``read_run`` is the one reader of it.
 """
 
@@ -22,6 +23,8 @@ from pathlib import Path
 import casadi
 import numpy as np
 import scipy
+import scipy.linalg  # noqa: F401  loads scipy's BLAS, so machine() always lists it
+from threadpoolctl import threadpool_info
 
 try:
     import fcntl
@@ -83,6 +86,24 @@ def run_lock(out: Path):
 def versions() -> dict:
     return {"aepilco_sym": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
             "scipy": scipy.__version__, "python": platform.python_version()}
+
+
+def machine() -> dict:
+    """The processor and BLAS kernels a run computes on: runs of one seed agree to the bit
+    only where these (and versions()) agree, since BLAS kernels differ in round-off."""
+    cpu = {"processor": platform.processor() or platform.machine()}
+    try:  # Linux: the model name and the family/model numbers that tell generations apart
+        text = Path("/proc/cpuinfo").read_text()
+        first = dict((k.strip(), v.strip()) for k, v in
+                     (line.split(":", 1) for line in text.split("\n\n")[0].splitlines()
+                      if ":" in line))
+        cpu = {k: first[k] for k in ("model name", "cpu family", "model")
+               if k in first} or cpu
+    except (OSError, ValueError):
+        pass
+    blas = sorted({f"{d.get('internal_api')} {d.get('version')} {d.get('architecture')}"
+                   for d in threadpool_info() if d.get("user_api") == "blas"})
+    return {"cpu": cpu, "blas": blas}
 
 
 def git_commit() -> str | None:
@@ -212,7 +233,7 @@ def open_run(out: Path, problem: Problem, config: LearnerConfig,
     check_run(out, problem, config, env_id)
     done = load_trials(out) if out.is_dir() else []
     out.mkdir(parents=True, exist_ok=True)
-    now = {"versions": versions(), "git_commit": git_commit()}
+    now = {"versions": versions(), "machine": machine(), "git_commit": git_commit()}
     payload = {"problem": problem.name, "problem_source": problem_source(problem),
                "problem_settings": problem.settings(), "env": env_id,
                "config": config.to_dict(), **now}
@@ -224,7 +245,7 @@ def open_run(out: Path, problem: Problem, config: LearnerConfig,
         later = list(old.get("resumed_with", []))
         if now not in later and now != {k: old.get(k) for k in now}:
             later.append(now)
-        payload |= {"versions": old.get("versions"), "git_commit": old.get("git_commit")}
+        payload |= {k: old.get(k) for k in now}  # the start's; None if not recorded then
         if later:
             payload["resumed_with"] = later
     atomic_write(out / CONFIG, json.dumps(payload, indent=2).encode())

@@ -32,6 +32,7 @@ def test_run_folder_and_resume_matches_uninterrupted(tmp_path):
         assert (a / f).exists(), f
     cfg = json.loads((a / "config.json").read_text())
     assert cfg["problem"] == "cartpole" and "casadi" in cfg["versions"]
+    assert cfg["machine"] == folder.machine() and cfg["machine"]["cpu"]
     saved = folder.read_run(a)
     assert saved.config == LearnerConfig(trials=2, **FAST) and saved.load_problem() == CARTPOLE
     ra, rb = folder.load_trials(a), folder.load_trials(b)
@@ -55,7 +56,7 @@ def test_config_keeps_the_commit_the_run_was_started_with(tmp_path):
     runner.run_to_folder(CARTPOLE, LearnerConfig(trials=2, **FAST), out, plots=False)
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["git_commit"] == "started-here" and cfg["config"]["trials"] == 2
-    assert cfg["resumed_with"] == [{"versions": folder.versions(),
+    assert cfg["resumed_with"] == [{"versions": folder.versions(), "machine": folder.machine(),
                                     "git_commit": folder.git_commit()}]
     assert folder.read_run(out).git_commit == "started-here"
     cons = LearnerConfig(trials=1, constraints=(("x", -2.0, 2.0),), **FAST)  # tuples in JSON
