@@ -69,6 +69,20 @@ def test_config_keeps_the_commit_the_run_was_started_with(tmp_path):
     assert (tmp_path / "c" / "config.json").read_bytes() == before
 
 
+def test_a_resume_on_another_machine_is_recorded(tmp_path, monkeypatch):
+    """Round-off differs between processors, so config.json keeps the machine a run started
+    on and lists each other one it was resumed on."""
+    out = tmp_path / "run"
+    runner.run_to_folder(CARTPOLE, LearnerConfig(trials=1, **FAST), out, plots=False)
+    here = folder.machine()
+    other = {"cpu": {"model name": "another CPU"}, "blas": ["openblas 0 Zen"]}
+    monkeypatch.setattr(folder, "machine", lambda: other)
+    runner.run_to_folder(CARTPOLE, LearnerConfig(trials=2, **FAST), out, plots=False)
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["machine"] == here
+    assert [r["machine"] for r in cfg["resumed_with"]] == [other]
+
+
 def test_a_summary_only_folder_is_refused_with_a_clear_error(tmp_path):
     """A run kept as a repository keeps it (config.json, trials.jsonl, no .npz) can be
     reported on but not continued: a message says why, and nothing is written."""
