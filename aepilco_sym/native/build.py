@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from ..util.cpu import cpu_fields
+
 #: Bumped whenever the way a library is built changes, so cached .so files are rebuilt.
 BUILD_RECIPE = "4: each .c with its flags and -fPIC, link -shared [link flags] -lm"
 
@@ -65,12 +67,10 @@ def cache_dir() -> Path:
 
 def cpu_tag() -> str:
     """CPU identity for the cache key: -march=native code must not move to another CPU."""
-    try:
-        info = Path("/proc/cpuinfo").read_text()
-        lines = [ln for ln in info.splitlines() if ln.startswith(("model name", "flags"))][:2]
-        return platform.machine() + "|".join(lines)
-    except OSError:
+    fields = cpu_fields()
+    if not fields:
         return platform.machine() + platform.processor()
+    return platform.machine() + "|".join(f"{k}: {fields.get(k)}" for k in ("model name", "flags"))
 
 
 def compile_shared(sources: Sequence[CSource], so_path: Path,

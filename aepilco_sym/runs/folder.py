@@ -37,6 +37,7 @@ from ..learning.records import TrialRecord
 from ..plant import Rollout
 from ..problems import PROBLEMS, load_problem
 from ..problems.base import Problem
+from ..util.cpu import cpu_fields
 
 CONFIG = "config.json"
 TRIALS = "trials.jsonl"
@@ -91,16 +92,9 @@ def versions() -> dict:
 def machine() -> dict:
     """The processor and BLAS kernels a run computes on: runs of one seed agree to the bit
     only where these (and versions()) agree, since BLAS kernels differ in round-off."""
-    cpu = {"processor": platform.processor() or platform.machine()}
-    try:  # Linux: the model name and the family/model numbers that tell generations apart
-        text = Path("/proc/cpuinfo").read_text()
-        first = dict((k.strip(), v.strip()) for k, v in
-                     (line.split(":", 1) for line in text.split("\n\n")[0].splitlines()
-                      if ":" in line))
-        cpu = {k: first[k] for k in ("model name", "cpu family", "model")
-               if k in first} or cpu
-    except (OSError, ValueError):
-        pass
+    fields = cpu_fields()  # the family/model numbers tell generations apart
+    cpu = ({k: fields[k] for k in ("model name", "cpu family", "model") if k in fields}
+           or {"processor": platform.processor() or platform.machine()})
     blas = sorted({f"{d.get('internal_api')} {d.get('version')} {d.get('architecture')}"
                    for d in threadpool_info() if d.get("user_api") == "blas"})
     return {"cpu": cpu, "blas": blas}
