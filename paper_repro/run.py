@@ -3,6 +3,7 @@
     python -m paper_repro.run [--systems S ...] [--methods M ...] [--fig3]
                               [--seeds N | --seed-list K ...] [--variant V] [--quick] [--workers K]
                               [--scheduler tcp://HOST:PORT] [--out DIR] [--no-commit]
+                              [--checkpoint]
 
 Seeds are shared across methods, so comparisons are paired. Finished runs are skipped and
 unfinished ones resume (each run folder is resumable). Runs go to local processes by default
@@ -10,7 +11,9 @@ unfinished ones resume (each run folder is resumable). Runs go to local processe
 alpha sweep of the paper's Figure 3 (runs named aepilco-fixed@alpha). Each finished run's
 config.json, trials.jsonl and eval.json are committed to git at once (unless --no-commit or
 the output is outside a work tree): the report regenerates from those files alone, and the
-.npz files (rollouts, GP, policy) stay on the machine (.gitignore).
+.npz files (rollouts, GP, policy) stay on the machine (.gitignore). --checkpoint commits a
+running run's trials with their .npz as they finish, so a run longer than a machine is kept
+resumes from a clone (python -m paper_repro.run with the same arguments).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import argparse
 import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -72,7 +75,26 @@ def commit_run(out: Path, log=print) -> None:
     """git-commit the run's KEPT files (only those: other staged work is left alone), so a
     grid's results survive the machine. A run outside a git work tree is left uncommitted."""
     out = Path(out).resolve()
-    files = [str(out / f) for f in KEPT if (out / f).exists()]
+    _git_commit(out, [out / f for f in KEPT if (out / f).exists()], "Reproduction run", log)
+
+
+def checkpoint_run(out: Path, log=print) -> int:
+    """git-commit an unfinished run's config.json, trials.jsonl and the .npz of every trial
+    trials.jsonl lists (each .npz is written before its line), so that a clone on another
+    machine resumes the run. Returns the number of trials committed."""
+    out = Path(out).resolve()
+    if not (out / "trials.jsonl").exists():
+        return 0
+    marks = load_trials(out, arrays=False)
+    files = [out / "config.json", out / "trials.jsonl",
+             *(out / f"trial_{r.trial:03d}.npz" for r in marks)]
+    _git_commit(out, [f for f in files if f.exists()],
+                f"Reproduction checkpoint, {len(marks)} trials:", log)
+    return len(marks)
+
+
+def _git_commit(out: Path, files: list, message: str, log) -> None:
+    """Commit exactly ``files`` (ignored ones too) as "MESSAGE <out relative to the top>"."""
     top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=out, text=True,
                          capture_output=True)
     if top.returncode != 0 or not files:
@@ -80,19 +102,22 @@ def commit_run(out: Path, log=print) -> None:
         return
     root = Path(top.stdout.strip())
     rel = out.relative_to(root)
+    files = [str(f) for f in files]
     for cmd in (["git", "add", "-f", "--", *files],
-                ["git", "commit", "-q", "-m", f"Reproduction run {rel}", "--", *files]):
+                ["git", "commit", "-q", "-m", f"{message} {rel}", "--", *files]):
         proc = subprocess.run(cmd, cwd=root, text=True, capture_output=True)
         if proc.returncode != 0 and "nothing to commit" not in proc.stdout + proc.stderr:
             log(f"{out}: git failed: {proc.stderr.strip() or proc.stdout.strip()}")
             return
 
 
-def run_grid(tasks, *, workers: int = 2, client=None, log=print, commit: bool = False
-             ) -> list[dict]:
+def run_grid(tasks, *, workers: int = 2, client=None, log=print, commit: bool = False,
+             checkpoint: bool = False, poll: float = 30.0) -> list[dict]:
     """Run the unfinished tasks; ``client`` (a dask.distributed Client) sends them to a
     cluster, else a local process pool with ``workers`` processes. ``commit``: git-commit
-    each run's KEPT files as it finishes. Returns task summaries."""
+    each run's KEPT files as it finishes. ``checkpoint`` (local pool only): also commit each
+    running run's finished trials with their .npz (checkpoint_run), looking every ``poll``
+    seconds, for runs longer than a machine is kept. Returns task summaries."""
     todo = [t for t in tasks if not t.done()]
     log(f"{len(tasks)} runs, {len(tasks) - len(todo)} already finished, {len(todo)} to run")
     if not todo:
@@ -108,6 +133,8 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print, commit: bool = 
         log(f"[{i}/{len(todo)}] {res['out']}: {what} "
             f"| elapsed {el / 60:.1f} min, remaining about {eta / 60:.1f} min")
         if commit and not res.get("busy") and not res.get("error"):
+            if checkpoint:  # its last trials may have finished since the last look
+                checkpoint_run(Path(res["out"]), log)
             commit_run(Path(res["out"]), log)
 
     # the final policy of each run is evaluated from 100 start states (10 in --quick); a local
@@ -124,10 +151,18 @@ def run_grid(tasks, *, workers: int = 2, client=None, log=print, commit: bool = 
             report(i, results[-1])
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(run_task, *a) for a in args]
-            for i, fut in enumerate(as_completed(futures), 1):
-                results.append(fut.result())
-                report(i, results[-1])
+            pending = {pool.submit(run_task, *a): t for a, t in zip(args, todo, strict=True)}
+            saved = {t.out: len(t.trial_marks()) for t in todo}
+            while pending:
+                done, _ = wait(pending, timeout=poll if checkpoint else None,
+                               return_when=FIRST_COMPLETED)
+                for fut in done:
+                    pending.pop(fut)
+                    results.append(fut.result())
+                    report(len(results), results[-1])
+                for t in pending.values() if checkpoint else ():
+                    if len(t.trial_marks()) > saved[t.out]:
+                        saved[t.out] = checkpoint_run(t.out, log)
     return results
 
 
@@ -149,6 +184,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
     ap.add_argument("--no-commit", action="store_true",
                     help="do not git-commit each finished run's config.json/trials.jsonl")
+    ap.add_argument("--checkpoint", action="store_true",
+                    help="also git-commit each trial of a running run with its .npz, so a "
+                    "clone on another machine resumes it (local workers only)")
     a = ap.parse_args(argv)
     if a.seeds < 1 or a.workers < 1:
         ap.error("--seeds and --workers must be >= 1")
@@ -167,7 +205,9 @@ def main(argv=None) -> int:
 
         client = Client(a.scheduler)
     try:
-        run_grid(tasks, workers=a.workers, client=client, commit=not a.no_commit and not a.quick)
+        commit = not a.no_commit and not a.quick
+        run_grid(tasks, workers=a.workers, client=client, commit=commit,
+                 checkpoint=commit and a.checkpoint)
     except KeyboardInterrupt:
         print("interrupted; finished trials are saved, rerun to continue", file=sys.stderr)
         return 130

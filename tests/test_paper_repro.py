@@ -192,6 +192,33 @@ def test_finished_runs_are_committed_and_the_report_needs_only_those_files(tmp_p
     shutil.rmtree(clone)
 
 
+def test_checkpoints_commit_each_trial_with_its_npz_so_a_clone_can_resume(tmp_path):
+    import subprocess
+
+    from aepilco_sym.runs import load_trials
+
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    for cmd in (["git", "init", "-q"], ["git", "config", "user.email", "t@t"],
+                ["git", "config", "user.name", "t"]):
+        subprocess.run(cmd, cwd=repo, check=True)
+    (repo / ".gitignore").write_text("*.npz\n")
+    tasks = run.make_tasks(["cartpole"], ["pilco"], range(1), quick=True, out=repo / "runs")
+    run.run_grid(tasks, workers=1, log=lambda *_: None, commit=True, checkpoint=True,
+                 poll=0.2)
+    seed0 = "runs/quick/cartpole/pilco/seed0"
+    n = len(load_trials(repo / seed0, arrays=False))
+    files = subprocess.run(["git", "ls-files"], cwd=repo, text=True,
+                           capture_output=True).stdout.split()
+    assert sorted(files) == sorted([f"{seed0}/{f}" for f in run.KEPT]
+                                   + [f"{seed0}/trial_{k:03d}.npz" for k in range(n)])
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(repo), str(clone)], check=True)
+    recs = load_trials(clone / seed0)  # the arrays a resume or a replay reads
+    assert len(recs) == n and all(r.rollouts for r in recs)
+    assert all(r.theta is not None for r in recs[1:])  # trial 0: the random rollout
+
+
 def test_seed_list_runs_exactly_those_seeds(monkeypatch, capsys):
     seen = []
     monkeypatch.setattr(run, "run_grid", lambda tasks, **kw: seen.extend(tasks))
