@@ -9,6 +9,7 @@ import re
 
 import pytest
 
+from aepilco_sym.runs import folder
 from paper_repro import report, run
 from paper_repro.configs import FIG3_ALPHAS, METHODS, SYSTEMS, make_config, parse_method
 
@@ -188,7 +189,10 @@ def test_finished_runs_are_committed_and_the_report_needs_only_those_files(tmp_p
     assert not list(clone.rglob("*.npz"))
     assert report.main(["--runs", str(clone / "runs"), "--variant", "quick", "--results",
                         str(tmp_path / "res"), "--markdown", str(tmp_path / "r.md")]) == 0
-    assert "| cartpole | pilco | 1 |" in (tmp_path / "r.md").read_text()
+    md = (tmp_path / "r.md").read_text()
+    assert "| cartpole | pilco | 1 |" in md
+    here = folder.cpu_name(folder.machine())
+    assert f"| cartpole | pilco | 1 | - | {here} (1) |" in md  # the processor it ran on
     shutil.rmtree(clone)
 
 

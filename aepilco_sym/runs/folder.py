@@ -123,6 +123,9 @@ class SavedRun:
     versions: dict
     git_commit: str | None
     env: str | None = None  # the Gymnasium id the run learns through; None: the built-in plant
+    machines: tuple[str, ...] = ()  # the processors it ran on (cpu_name), from the start's
+    # and each resume's record; () where config.json predates the machine record
+
 
     def load_problem(self) -> Problem:
         """The run's system, loaded from ``problem_source`` and checked against the settings
@@ -178,8 +181,19 @@ def read_run(out: Path) -> SavedRun:
     env = payload.get("env")
     if env is not None and not isinstance(env, str):
         raise RunFolderError(f"{path}: env must be a Gymnasium id or null, got {env!r}")
+    records = [payload, *payload.get("resumed_with", [])]
+    names = [cpu_name(r["machine"]) for r in records if isinstance(r.get("machine"), dict)]
     return SavedRun(problem, source, payload.get("problem_settings"), config,
-                    payload.get("versions", {}), payload.get("git_commit"), env)
+                    payload.get("versions", {}), payload.get("git_commit"), env,
+                    tuple(dict.fromkeys(names)))
+
+
+def cpu_name(record: dict) -> str:
+    """'MODEL NAME FAMILY/MODEL' of a machine() record, e.g. 'AMD EPYC 25/17'."""
+    cpu = record.get("cpu", {})
+    name = cpu.get("model name") or cpu.get("processor") or "unknown processor"
+    return f"{name} {cpu['cpu family']}/{cpu['model']}" if "cpu family" in cpu and \
+        "model" in cpu else name
 
 
 def check_run(out: Path, problem: Problem, config: LearnerConfig,

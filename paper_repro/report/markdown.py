@@ -27,14 +27,27 @@ def _ranges(ks: list[int]) -> str:
     return ", ".join(out)
 
 
+def _processors(rows: list[RunRow]) -> str:
+    """'AMD EPYC 25/17 (3), not recorded (7)': how many runs ran on each processor (or set
+    of them, for a run resumed elsewhere)."""
+    count: dict[str, int] = {}
+    for r in rows:
+        key = " + ".join(r.machines) or "not recorded"
+        count[key] = count.get(key, 0) + 1
+    return ", ".join(f"{k} ({n})" for k, n in count.items())
+
+
 def markdown(t: dict, rows: list[RunRow], figs: list[str], variant: str, rel: str) -> str:
     """One variant's section of REPRODUCTION.md; ``rel`` = results folder relative to it."""
     lines = [f"## Variant `{variant}`", "",
              "### Which runs are complete", "",
-             "Seeds are listed as not started where another method of the system ran them.",
+             "Seeds are listed as not started where another method of the system ran them. "
+             "Processors: what each run's config.json records (a run resumed on another "
+             "one lists both; runs of one seed agree to the bit only on the same kind).",
              "",
-             "| system | method | complete runs | unfinished runs (trials done / budget) |",
-             "|---|---|---|---|"]
+             "| system | method | complete runs | unfinished runs (trials done / budget) | "
+             "processors (runs) |",
+             "|---|---|---|---|---|"]
     for system in SYSTEMS:
         srows = [r for r in rows if r.system == system]
         if not srows:
@@ -51,7 +64,7 @@ def markdown(t: dict, rows: list[RunRow], figs: list[str], variant: str, rel: st
             note = f" ({early} ended {SYSTEMS[system].stop_after_success} trials after " \
                    "their first success)" if early else ""
             lines.append(f"| {system} | {method} | {len(done)}{note} | "
-                         f"{', '.join(part) or '-'} |")
+                         f"{', '.join(part) or '-'} | {_processors(m)} |")
     lines += ["", "### Table 7 analog: trials to success", "",
               "median [IQR] over seeds, failures counted as budget + 1; 'paper' is the "
               "paper's single run. 'final policy' is the share of 100 start states from "

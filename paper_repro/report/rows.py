@@ -52,6 +52,8 @@ class RunRow:
     exploration: str = "paper"  # the term alpha weighs (LearnerConfig.exploration)
     sum_info: tuple[float, ...] = ()  # per trial: sum_t I_t (runs that recorded it)
     explore: tuple[float, ...] = ()  # per trial: J's exploration part, alpha x the term
+    machines: tuple[str, ...] = ()  # processors it ran on (runs.folder.cpu_name); ()
+    # where config.json predates the record (2026-12-20)
 
 
 def collect(root: Path) -> list[RunRow]:
@@ -64,7 +66,8 @@ def collect(root: Path) -> list[RunRow]:
                 recs = load_trials(run, arrays=False) if (run / "trials.jsonl").exists() else []
                 if not recs:
                     continue
-                cfg = read_run(run).config
+                saved = read_run(run)
+                cfg = saved.config
                 first, stayed = trials_to_success(recs)
                 ctrl = [r for r in recs if r.trial > 0]
                 conv = next((r for r in ctrl if r.trial == first), None)
@@ -100,6 +103,7 @@ def collect(root: Path) -> list[RunRow]:
                     explore=tuple(_explore(r, cfg) for r in ctrl),
                     search_failed=tuple(r.opt_failed for r in ctrl),
                     final_eval=_final_eval(run, recs[-1].trial),
+                    machines=saved.machines,
                     cpu_per_trial=(float(np.mean([r.t_cpu for r in ctrl]))
                                    if ctrl and all(r.t_cpu is not None for r in ctrl)
                                    else None),

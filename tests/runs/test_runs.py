@@ -81,6 +81,18 @@ def test_a_resume_on_another_machine_is_recorded(tmp_path, monkeypatch):
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["machine"] == here
     assert [r["machine"] for r in cfg["resumed_with"]] == [other]
+    assert folder.read_run(out).machines == (folder.cpu_name(here), "another CPU")
+    cfg.pop("machine")  # as written before the record
+    for r in cfg["resumed_with"]:
+        r.pop("machine")
+    (out / "config.json").write_text(json.dumps(cfg))
+    assert folder.read_run(out).machines == ()
+
+
+def test_cpu_name_is_model_family_and_model():
+    rec = {"cpu": {"model name": "AMD EPYC", "cpu family": "25", "model": "17"}, "blas": []}
+    assert folder.cpu_name(rec) == "AMD EPYC 25/17"
+    assert folder.cpu_name({"cpu": {"processor": "arm64"}}) == "arm64"
 
 
 def test_a_summary_only_folder_is_refused_with_a_clear_error(tmp_path):
