@@ -113,8 +113,9 @@ class LearnerConfig:
     search lowered J by less than ``stuck_rtol`` (relative to its start): the predicted cost
     is on a plateau the warm starts do not leave (the pendubot's hanging policies, J about 58
     of 60 for 40 trials). Each trial of a stuck run also searches from a fresh draw of the
-    initial policy, as ``fresh_start`` does, and keeps the lower J. Not for IPOPT. None or 0
-    = off (run folders written before the setting read as off)."""
+    initial policy, as ``fresh_start`` does, and keeps the lower J; IPOPT too (since
+    2026-12-20), keeping a feasible result before a lower J (its bounds first). None or 0 =
+    off (run folders written before the setting read as off, IPOPT's included)."""
     stuck_rtol: float = 1e-2
     """Relative decrease of J per search below which a failed trial counts as stuck."""
     stuck_explore: float | None = None

@@ -107,22 +107,30 @@ def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, 
     """Trial k's policy search from theta0. When it lowers J not at all and
     ``config.fresh_start`` is on, or when the run ``is_stuck`` (see ``stuck``), a second search
     starts from a fresh draw of the initial policy (default_rng([seed, k, 1])); the lower J is
-    kept. Not for IPOPT, whose J may rise to reach the bounds. The result's J0 stays the warm
-    start's; evaluations and iterations are those of both searches."""
+    kept. IPOPT's J may rise to reach the bounds, so for IPOPT only ``is_stuck`` starts the
+    second search, and a feasible result beats an infeasible one before J is compared. The
+    result's J0 stays the warm start's; evaluations and iterations are those of both
+    searches."""
     kw = {"method": config.optimizer, "max_iter": config.search_budget(k),
           "stall": config.stall(),
           "callback": cb}
     res = optimize_policy(obj, theta0, **kw)
-    flat = config.fresh_start and not res.J < res.J0 - NO_PROGRESS * abs(res.J0)
-    if config.optimizer == "ipopt" or not (flat or is_stuck):
+    ipopt = config.optimizer == "ipopt"
+    flat = config.fresh_start and not ipopt and not res.J < res.J0 - NO_PROGRESS * abs(res.J0)
+    if not (flat or is_stuck):
         return res
     why = "the warm start made no progress" if flat else \
         f"the last {config.stuck_trials} trials failed and barely lowered J"
     fresh = obj.policy.initial_params(p, np.random.default_rng([config.seed, k, 1]))
     again = optimize_policy(obj, fresh, **kw)
     log.info("trial %d: %s (J %.6g); fresh start: J %.6g", k, why, res.J, again.J)
-    kept, note = (again, "fresh start kept") if again.J < res.J else (res, "fresh start "
-                                                                      f"not lower: {again.J:.6g}")
+    if ipopt and again.feasible != res.feasible:  # a feasible point beats an infeasible one
+        wins = bool(again.feasible)
+        note = "fresh start kept: feasible" if wins else "fresh start infeasible"
+    else:
+        wins = again.J < res.J
+        note = "fresh start kept" if wins else f"fresh start not lower: {again.J:.6g}"
+    kept = again if wins else res
     return replace(kept, J0=res.J0, status=f"{kept.status} ({note}; {why})",
                    n_iter=res.n_iter + again.n_iter,
                    n_eval=res.n_eval + again.n_eval, n_failed=res.n_failed + again.n_failed,

@@ -274,6 +274,38 @@ def test_a_stuck_run_also_searches_from_a_fresh_policy():
     assert res.n_eval == len(res.history) > warm.n_eval  # both searches counted
 
 
+@pytest.mark.parametrize("warm, fresh, kept, note", [
+    ((5.0, False), (20.0, True), "fresh", "fresh start kept: feasible"),
+    ((20.0, True), (5.0, False), "warm", "fresh start infeasible"),
+    ((20.0, True), (12.0, True), "fresh", "fresh start kept"),
+    ((12.0, True), (20.0, True), "warm", "fresh start not lower: 20"),
+])
+def test_a_stuck_ipopt_run_starts_afresh_and_keeps_a_feasible_point_first(
+        monkeypatch, warm, fresh, kept, note):
+    """IPOPT's J may rise to reach the bounds: only the stuck rule starts it again (never
+    'no progress'), and a feasible result beats an infeasible one whatever their J."""
+    from aepilco_sym.learning import loop
+    from aepilco_sym.learning.optimizer import OptimResult
+    made = []
+
+    def fake(obj, theta0, **kw):
+        J, ok = (warm, fresh)[len(made)]
+        made.append(OptimResult(theta=np.asarray(theta0, float), J=J, J0=40.0, status="s",
+                                n_eval=3, feasible=ok))
+        return made[-1]
+
+    monkeypatch.setattr(loop, "optimize_policy", fake)
+    cfg = LearnerConfig(optimizer="ipopt", max_iter=5)
+    obj = _TwoValleys()
+    res = loop._search(obj, np.zeros(3), cfg, CARTPOLE, 5, None, is_stuck=True)
+    assert len(made) == 2 and res.theta is made[kept == "fresh"].theta
+    assert note in res.status and res.n_eval == 6 and res.J0 == 40.0
+    made.clear()  # not stuck: one search, even where it did not lower J (IPOPT's may rise)
+    warm = (40.0, True)
+    one = loop._search(obj, np.zeros(3), cfg, CARTPOLE, 5, None)
+    assert len(made) == 1 and one is made[0]
+
+
 def _rec(trial, J0, J, success=False, alpha=0.0):
     return R(trial=trial, J0=J0, J=J, success=success, alpha=alpha)
 
