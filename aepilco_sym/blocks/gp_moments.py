@@ -19,7 +19,9 @@ Only SPD D x D matrices are factorised, so S may be singular (S = 0 gives the pl
 Two backends compute the same moments. ``"graph"``: the MX graph below, with the N x N work in
 qkernel.py; it is the reference the tests compare against. ``"compiled"``: every N-sized part
 in one compiled C call with its own adjoint (native/gp_block.py); the D x D factorisations and
-the assembly of S_y are then two small SX Functions (``_block_prep``, ``_block_assemble``).
+the assembly of S_y are then two small SX Functions (``block_prep``, ``_block_assemble``), the
+first of them compiled too (``block_prep_compiled``: CasADi's C of it, the same numbers bit for
+bit, native/sx_c.py).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from functools import cache
 import casadi as ca
 
 from ..native.gp_block import gp_block_compiled
+from ..native.sx_c import compiled_sx
 from .linalg import spd_inv_logdet
 from .qkernel import qkernel_graph
 
@@ -57,7 +60,7 @@ def gp_moments_expr(m, S, X, beta, hyp, iK=None, *, backend: str = "graph",
     N, D = X.shape
     E = beta.shape[1]
     if backend == "compiled":
-        iB, ldGa, T, ldG = _block_prep(D, E)(S, hyp)
+        iB, ldGa, T, ldG = block_prep_compiled(D, E)(S, hyp)
         latent = iK is not None
         block = gp_block_compiled(N, D, E, latent)
         outs = block(X, m, beta, hyp, iB, ldGa, T, ldG, *([iK] if latent else []))
@@ -121,7 +124,7 @@ def _pairs(E: int):
 
 
 @cache
-def _block_prep(D: int, E: int) -> ca.Function:
+def block_prep(D: int, E: int) -> ca.Function:
     """SX ``(S, hyp) -> iB (D, D*E), ldGa (E,), T (D, D*P), ldG (P,)`` for the compiled block."""
     S, hyp = ca.SX.sym("S", D, D), ca.SX.sym("hyp", D + 2, E)
     invD = spd_inv_logdet(D)
@@ -138,9 +141,21 @@ def _block_prep(D: int, E: int) -> ca.Function:
         Ginv, ld = invD(ca.SX.eye(D) + ca.diag(ph) @ S @ ca.diag(ph))
         T.append(ca.diag(1 / p) - ca.diag(1 / ph) @ Ginv @ ca.diag(1 / ph))
         ldG.append(ld)
-    return ca.Function("gp_block_prep", [S, hyp], [ca.horzcat(*iB), ca.vertcat(*ldGa),
+    return ca.Function(prep_name(D, E), [S, hyp], [ca.horzcat(*iB), ca.vertcat(*ldGa),
                        ca.horzcat(*T), ca.vertcat(*ldG)], ["S", "hyp"],
                        ["iB", "ldGa", "T", "ldG"])
+
+
+def prep_name(D: int, E: int) -> str:
+    """Name of ``block_prep(D, E)``, and the symbol of its compiled C: gpprep_D6_E4."""
+    return f"gpprep_D{D}_E{E}"
+
+
+@cache
+def block_prep_compiled(D: int, E: int) -> ca.Function:
+    """``block_prep(D, E)`` as compiled C (native/sx_c.py): the same Function, bit for bit,
+    without the SX virtual machine's overhead on the hot path."""
+    return compiled_sx(block_prep(D, E))
 
 
 @cache

@@ -12,7 +12,9 @@ inlined copies (40x less C; inlined code at N = 50 took ~10 min to compile). Two
   native/c/gp_block.c with its exact adjoint. CasADi emits calls to it; its source goes into
   the same output (one translation unit per block, symbols prefixed with the objective's
   name), so the result is still self-contained C. The blocks are compiled with
-  native.gp_block.BLOCK_FLAGS (exactly as in-process), the rest with DEFAULT_FLAGS.
+  native.gp_block.BLOCK_FLAGS (exactly as in-process), the rest with DEFAULT_FLAGS. So are
+  the blocks' D x D factorisations (CasADi's C of blocks/gp_moments.py's ``block_prep``, one
+  more translation unit each, compiled with native.sx_c.SX_FLAGS as in-process).
 * ``"graph"``: the pure MX graph (blocks/qkernel.py); one C file.
 
 Both need nothing but libc and libm (the block's vectorised exp comes from glibc's libmvec,
@@ -24,13 +26,15 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
 
+from ..blocks.gp_moments import block_prep, prep_name
 from ..native.build import CSource, compile_shared
 from ..native.gp_block import BLOCK_FLAGS, block_name, block_source
+from ..native.sx_c import SX_FLAGS, sx_source
 from ..objective.graph import INPUT_NAMES, build_objective
 from ..policy.rbf import RBFPolicy
 from ..problems.base import Problem
@@ -48,22 +52,26 @@ CODEGEN_BACKENDS = ("compiled", "graph")
 @dataclass(frozen=True)
 class GeneratedObjective:
     """C sources of one objective: ``name`` is the exported function, ``source`` and
-    ``header`` its own files, ``blocks`` (file name -> text) the GP blocks it calls, and
-    ``layout`` describes its arguments."""
+    ``header`` its own files, ``blocks`` (file name -> text) the GP blocks it calls,
+    ``layout`` describes its arguments, and ``preps`` (file name -> text) the blocks' D x D
+    factorisations."""
 
     name: str
     source: str
     header: str
     blocks: dict
     layout: dict
+    preps: dict = field(default_factory=dict)
 
     def sources(self, flags: tuple[str, ...] | None = None) -> list[CSource]:
         """The files to compile: the objective with ``flags`` (default DEFAULT_FLAGS of its
-        backend), each block with BLOCK_FLAGS, and the header."""
+        backend), each block with BLOCK_FLAGS, each factorisation with SX_FLAGS, and the
+        header."""
         flags = DEFAULT_FLAGS[self.layout["backend"]] if flags is None else tuple(flags)
         return [CSource(f"{self.name}.c", self.source, flags),
                 CSource(f"{self.name}.h", self.header, None),
-                *[CSource(fname, text, BLOCK_FLAGS) for fname, text in self.blocks.items()]]
+                *[CSource(fname, text, BLOCK_FLAGS) for fname, text in self.blocks.items()],
+                *[CSource(fname, text, SX_FLAGS) for fname, text in self.preps.items()]]
 
     def write(self, out_dir: Path) -> list[Path]:
         """Write every file and NAME.json (the layout) into ``out_dir``; returns the paths."""
@@ -152,16 +160,20 @@ def generate_objective(problem: Problem, N: int, *, policy=None, n_centres: int 
         cg.generate(tmp + os.sep)
         src = (Path(tmp) / f"{name}.c").read_text()
         hdr = (Path(tmp) / f"{name}.h").read_text()
-    blocks = {}
+    blocks, preps = {}, {}
     if backend == "compiled":
         for sizes in _blocks_called(problem, policy, N):
-            base = block_name(*sizes)
-            if base not in src:
-                raise RuntimeError(f"generated objective does not call {base}")
+            base, prep = block_name(*sizes), prep_name(*sizes[1:3])
+            if base not in src or prep not in src:
+                raise RuntimeError(f"generated objective does not call {base} and {prep}")
             blocks[f"{name}_{base}.c"] = block_source(*sizes, name=f"{name}_{base}")
-        src = src.replace("gpblock_N", f"{name}_gpblock_N")
-    elif "gpblock_" in src:
+            # its symbols prefixed as the calls are (adj1_gpprep_... included)
+            preps[f"{name}_{prep}.c"] = sx_source(block_prep(*sizes[1:3])).replace(
+                "gpprep_D", f"{name}_gpprep_D")
+        src = src.replace("gpblock_N", f"{name}_gpblock_N").replace("gpprep_D",
+                                                                   f"{name}_gpprep_D")
+    elif "gpblock_" in src or "gpprep_" in src:
         raise RuntimeError("graph objective unexpectedly calls an external block")
     return GeneratedObjective(name, src, hdr, blocks,
                               _layout(problem, policy, N, H, literal_sign, fn, backend, name,
-                                      noisy_input))
+                                      noisy_input), preps)
