@@ -167,9 +167,8 @@ def test_verdict_direction_follows_method_minus_pilco():
     assert "no significant difference" in words(-3.0, 0.2)
 
 
-def test_finished_runs_are_committed_and_the_report_needs_only_those_files(tmp_path):
-    """A grid's small files go into git as each run finishes; the report reads them alone."""
-    import shutil
+def _quick_grid_in_a_repo(tmp_path):
+    """A new git repository that ignores .npz files, and the quick cart-pole seed-0 task in it."""
     import subprocess
 
     repo = tmp_path / "repo"
@@ -178,7 +177,16 @@ def test_finished_runs_are_committed_and_the_report_needs_only_those_files(tmp_p
                 ["git", "config", "user.name", "t"]):
         subprocess.run(cmd, cwd=repo, check=True)
     (repo / ".gitignore").write_text("*.npz\n")
-    tasks = run.make_tasks(["cartpole"], ["pilco"], range(1), quick=True, out=repo / "runs")
+    return repo, run.make_tasks(["cartpole"], ["pilco"], range(1), quick=True,
+                                out=repo / "runs")
+
+
+def test_finished_runs_are_committed_and_the_report_needs_only_those_files(tmp_path):
+    """A grid's small files go into git as each run finishes; the report reads them alone."""
+    import shutil
+    import subprocess
+
+    repo, tasks = _quick_grid_in_a_repo(tmp_path)
     run.run_grid(tasks, workers=1, log=lambda *_: None, commit=True)
     files = subprocess.run(["git", "ls-files"], cwd=repo, text=True,
                            capture_output=True).stdout.split()
@@ -201,13 +209,7 @@ def test_checkpoints_commit_each_trial_with_its_npz_so_a_clone_can_resume(tmp_pa
 
     from aepilco_sym.runs import load_trials
 
-    repo = tmp_path / "repo"
-    repo.mkdir()
-    for cmd in (["git", "init", "-q"], ["git", "config", "user.email", "t@t"],
-                ["git", "config", "user.name", "t"]):
-        subprocess.run(cmd, cwd=repo, check=True)
-    (repo / ".gitignore").write_text("*.npz\n")
-    tasks = run.make_tasks(["cartpole"], ["pilco"], range(1), quick=True, out=repo / "runs")
+    repo, tasks = _quick_grid_in_a_repo(tmp_path)
     run.run_grid(tasks, workers=1, log=lambda *_: None, commit=True, checkpoint=True,
                  poll=0.2)
     seed0 = "runs/quick/cartpole/pilco/seed0"
