@@ -7,6 +7,7 @@ Usage:
         [--stop-after-success 2] [--stuck-trials 3] [--minutes 60]
         [--out bench/results/constraints] [--no-commit]
     python bench/bench_constraints.py report [--out bench/results/constraints]
+    python bench/bench_constraints.py prefix --from DIR --out DIR2 [--stuck-trials 0]
     python bench/bench_constraints.py timing [--sizes 80 160]
 
 ``run``: for each seed in turn, each method in turn (one learning run at a time, one BLAS
@@ -21,6 +22,11 @@ policy search ended at a point keeping every predicted bound, the real steps out
 track in controlled trials (and in how many trials), the largest excursion, and the mean
 seconds per policy search (graph building included, as in the records' t_opt).
 
+``prefix``: the other half of a paired comparison of the stuck rule: each run of DIR as a
+new run in DIR2 with ``--stuck-trials`` K (default 0, off), holding DIR's trials before the
+first one the rule changed (runs/branch.py); ``run --stuck-trials K --out DIR2`` with DIR's
+other settings continues them. Needs DIR's .npz files (the machine that ran it).
+
 ``timing``: seconds per evaluation of each Function a constrained search calls (cart pole,
 synthetic GP data of N points at fixed hyperparameters, H = 40, 100 centres, |x| <= 0.3):
 J + dJ, the constraint values (one forward pass), IPOPT's derivatives for the 'step' (40
@@ -31,6 +37,7 @@ call (which builds the Function) and the best of 3 after it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import subprocess
 import sys
@@ -47,6 +54,7 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 from aepilco_sym.learning import LearnerConfig, trials_to_success  # noqa: E402
 from aepilco_sym.problems import CARTPOLE  # noqa: E402
 from aepilco_sym.runs import folder, runner  # noqa: E402
+from aepilco_sym.runs.branch import branch_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 KEPT = ("config.json", "trials.jsonl")
@@ -93,6 +101,18 @@ def cmd_run(a) -> None:
                   + row(recs)[1], flush=True)
             if a.commit:
                 commit(out)
+
+
+def cmd_prefix(a) -> None:
+    """Each run of --from, as a new run in --out with --stuck-trials instead of its own,
+    started from its trials before the first one the stuck rule changed (all of them where
+    the rule never fired): `run --stuck-trials K --out OUT` then continues them."""
+    for src in sorted(p for p in a.src.glob("*-seed*") if (p / folder.TRIALS).exists()):
+        recs = folder.load_trials(src, arrays=False)
+        k = next((r.trial for r in recs if "barely lowered J" in r.opt_status), len(recs))
+        cfg = dataclasses.replace(folder.read_run(src).config, stuck_trials=a.stuck_trials)
+        n = branch_run(src, a.out / src.name, k, cfg)
+        print(f"{a.out / src.name}: trials 0-{n - 1} of {src.name}'s {len(recs)}")
 
 
 def row(recs) -> tuple[str, str]:
@@ -200,10 +220,14 @@ def main():
     run.add_argument("--no-commit", dest="commit", action="store_false")
     for p in (run, sub.add_parser("report")):
         p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "constraints")
+    prefix = sub.add_parser("prefix")
+    prefix.add_argument("--from", dest="src", type=Path, required=True)
+    prefix.add_argument("--out", type=Path, required=True)
+    prefix.add_argument("--stuck-trials", type=int, default=0)
     timing = sub.add_parser("timing")
     timing.add_argument("--sizes", type=int, nargs="+", default=[80, 160])
     a = ap.parse_args()
-    {"run": cmd_run, "report": cmd_report, "timing": cmd_timing}[a.cmd](a)
+    {"run": cmd_run, "report": cmd_report, "prefix": cmd_prefix, "timing": cmd_timing}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 from pathlib import Path
 
 from aepilco_sym.problems import get_problem
+from aepilco_sym.runs.branch import branch_run
 
 from .configs import make_config
 from .run import DEFAULT_OUT
@@ -35,21 +35,14 @@ def pair(root: Path, src_variant: str, dst_variant: str, system: str, seed: int,
     n_inducing = get_problem(system).n_inducing
     k = next((i for i, line in enumerate(lines) if json.loads(line)["n_train"] > n_inducing),
              len(lines))
-    cfg = json.loads((src / "config.json").read_text())
-    new = json.loads(json.dumps(make_config(system, "pilco", seed, variant=dst_variant)
-                                .to_dict()))
-    differ = {name for name in new if new[name] != cfg["config"].get(name)}
+    cfg = json.loads((src / "config.json").read_text())["config"]
+    config = make_config(system, "pilco", seed, variant=dst_variant)
+    new = json.loads(json.dumps(config.to_dict()))
+    differ = {name for name in new if new[name] != cfg.get(name)}
     if not differ <= may_differ:
         raise SystemExit(f"{src_variant} and {dst_variant} differ in {sorted(differ)}, "
                          f"not only in {sorted(may_differ)}")
-    cfg["config"] = new
-    dst.mkdir(parents=True)
-    (dst / "config.json").write_text(json.dumps(cfg, indent=2))
-    (dst / "trials.jsonl").write_text("".join(line + "\n" for line in lines[:k]))
-    for i in range(k):
-        shutil.copy2(src / f"trial_{i:03d}.npz", dst)
-    if k == len(lines) and (src / "eval.json").exists():
-        shutil.copy2(src / "eval.json", dst)
+    k = branch_run(src, dst, k, config)
     return f"{dst}: {k} of {len(lines)} trials taken"
 
 

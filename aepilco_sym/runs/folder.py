@@ -274,7 +274,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
     tmp = out / f"trial_{rec.trial:03d}.tmp.npz"
     np.savez(tmp, **arrays)
     os.replace(tmp, out / f"trial_{rec.trial:03d}.npz")
-    lines = [ln for ln in _read_lines(out) if json.loads(ln)["trial"] < rec.trial]
+    lines = [ln for ln in trial_lines(out) if json.loads(ln)["trial"] < rec.trial]
     lines.append(json.dumps(rec.summary() | {"n_rollouts": len(rec.rollouts)}))
     atomic_write(out / TRIALS, ("\n".join(lines) + "\n").encode())
 
@@ -286,7 +286,8 @@ CONSTRAINT_ARRAYS = ("pred_margin", "pred_con_mean", "pred_con_std", "real_viola
 CONSTRAINT_SCALARS = ("penalty", "opt_feasible", "opt_restored")
 
 
-def _read_lines(out: Path) -> list[str]:
+def trial_lines(out: Path) -> list[str]:
+    """The lines of trials.jsonl (one JSON record per finished trial), blank ones left out."""
     path = Path(out) / TRIALS
     return [ln for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
 
@@ -300,7 +301,7 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
     trials.jsonl of a run, and the report works from those.
     """
     recs = []
-    for ln in _read_lines(out):
+    for ln in trial_lines(out):
         meta = json.loads(ln)
         k = meta["trial"]
         fields = {f: meta[f] for f in ("trial", "n_train", "alpha", "t_gp", "t_opt",

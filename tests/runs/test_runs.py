@@ -267,3 +267,28 @@ def test_the_rollout_source_is_part_of_the_run(tmp_path):
         folder.check_run(out, CARTPOLE, cfg)
     with pytest.raises(folder.RunFolderError, match="not on the environment other/Env-v0"):
         folder.check_run(out, CARTPOLE, cfg, "other/Env-v0")
+
+
+def test_a_branch_continues_from_the_first_trials_with_its_own_settings(tmp_path):
+    """branch_run: trials 0..k-1 of a run, then the branch's own settings; the same as a run
+    that had those settings from the start when they act only from trial k on."""
+    from aepilco_sym.runs.branch import branch_run
+
+    base = LearnerConfig(trials=2, **FAST)
+    other = dataclasses.replace(base, max_iter=4)  # acts from trial 1 on (trial 0: random)
+    src, dst, whole = tmp_path / "src", tmp_path / "dst", tmp_path / "whole"
+    runner.run_to_folder(CARTPOLE, base, src, plots=False, eval_starts=0)
+    assert branch_run(src, dst, 1, other) == 1
+    assert folder.read_run(dst).config == other
+    assert [r.trial for r in folder.load_trials(dst)] == [0]
+    runner.run_to_folder(CARTPOLE, other, dst, plots=False, eval_starts=0)
+    runner.run_to_folder(CARTPOLE, other, whole, plots=False, eval_starts=0)
+    got, want = folder.load_trials(dst), folder.load_trials(whole)
+    assert [r.J for r in got[1:]] == [r.J for r in want[1:]]  # trial 0: random, J NaN
+    assert np.array_equal(got[-1].theta, want[-1].theta)
+    with pytest.raises(folder.RunFolderError, match="exists"):
+        branch_run(src, dst, 1, other)
+    (src / "trial_001.npz").unlink()
+    with pytest.raises(folder.RunFolderError, match="trial_001.npz missing"):
+        branch_run(src, tmp_path / "new", 2, other)
+    assert not (tmp_path / "new").exists()
