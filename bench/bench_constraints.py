@@ -4,7 +4,7 @@ search with the same constraints as a penalty (learning/constrained.py, objectiv
 Usage:
     python bench/bench_constraints.py run [--limit 0.3] [--risk 0.05] [--seeds 0 1 ...]
         [--methods ipopt bfgs-wp] [--trials 10] [--random-rollouts 1]
-        [--stop-after-success 2] [--stuck-trials 3] [--minutes 60]
+        [--stop-after-success 2] [--stuck-trials 3] [--no-noisy-input] [--minutes 60]
         [--out bench/results/constraints] [--no-commit]
     python bench/bench_constraints.py report [--out bench/results/constraints]
     python bench/bench_constraints.py prefix --from DIR --out DIR2 [--stuck-trials 0]
@@ -65,7 +65,7 @@ def config(method: str, seed: int, a) -> LearnerConfig:
                          stop_after_success=a.stop_after_success,
                          constraints=(("x", -a.limit, a.limit),), risk=a.risk,
                          penalty_weight=a.penalty_weight, n_random=a.random_rollouts,
-                         stuck_trials=a.stuck_trials)
+                         stuck_trials=a.stuck_trials, noisy_input=a.noisy_input)
 
 
 def commit(out: Path) -> None:
@@ -216,6 +216,9 @@ def main():
     run.add_argument("--stuck-trials", type=int, default=LearnerConfig.stuck_trials,
                      help="the stuck rule's window (LearnerConfig.stuck_trials; 0: off, as "
                      "before 2026-12-20 for IPOPT)")
+    run.add_argument("--no-noisy-input", dest="noisy_input", action="store_false",
+                     help="predict the policy on the latent state (LearnerConfig.noisy_input "
+                     "off, as in the grids before 2026-12-17)")
     run.add_argument("--minutes", type=float, default=60.0)
     run.add_argument("--no-commit", dest="commit", action="store_false")
     for p in (run, sub.add_parser("report")):
