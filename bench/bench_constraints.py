@@ -52,6 +52,7 @@ import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 from aepilco_sym.learning import LearnerConfig, trials_to_success  # noqa: E402
+from aepilco_sym.learning.loop import STUCK_WORDS  # noqa: E402
 from aepilco_sym.problems import CARTPOLE  # noqa: E402
 from aepilco_sym.runs import folder, runner  # noqa: E402
 from aepilco_sym.runs.branch import branch_run  # noqa: E402
@@ -109,7 +110,7 @@ def cmd_prefix(a) -> None:
     the rule never fired): `run --stuck-trials K --out OUT` then continues them."""
     for src in sorted(p for p in a.src.glob("*-seed*") if (p / folder.TRIALS).exists()):
         recs = folder.load_trials(src, arrays=False)
-        k = next((r.trial for r in recs if "barely lowered J" in r.opt_status), len(recs))
+        k = next((r.trial for r in recs if STUCK_WORDS in r.opt_status), len(recs))
         cfg = dataclasses.replace(folder.read_run(src).config, stuck_trials=a.stuck_trials)
         n = branch_run(src, a.out / src.name, k, cfg)
         print(f"{a.out / src.name}: trials 0-{n - 1} of {src.name}'s {len(recs)}")

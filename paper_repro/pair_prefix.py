@@ -20,6 +20,7 @@ from pathlib import Path
 
 from aepilco_sym.problems import get_problem
 from aepilco_sym.runs.branch import branch_run
+from aepilco_sym.runs.folder import trial_lines
 
 from .configs import make_config
 from .run import DEFAULT_OUT
@@ -31,7 +32,7 @@ def pair(root: Path, src_variant: str, dst_variant: str, system: str, seed: int,
     dst = root / dst_variant / system / "pilco" / f"seed{seed}"
     if dst.exists():
         return f"{dst} exists; left alone"
-    lines = (src / "trials.jsonl").read_text().splitlines()
+    lines = trial_lines(src)
     n_inducing = get_problem(system).n_inducing
     k = next((i for i, line in enumerate(lines) if json.loads(line)["n_train"] > n_inducing),
              len(lines))

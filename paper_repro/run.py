@@ -28,6 +28,7 @@ from pathlib import Path
 
 from aepilco_sym.native import block_threads
 from aepilco_sym.runs import load_trials, run_task
+from aepilco_sym.runs.folder import trial_npz
 
 from .configs import METHODS, SYSTEMS, VARIANTS, fig3_methods, make_config, parse_method
 
@@ -87,7 +88,7 @@ def checkpoint_run(out: Path, log=print) -> int:
         return 0
     marks = load_trials(out, arrays=False)
     files = [out / "config.json", out / "trials.jsonl",
-             *(out / f"trial_{r.trial:03d}.npz" for r in marks)]
+             *(out / trial_npz(r.trial) for r in marks)]
     _git_commit(out, [f for f in files if f.exists()],
                 f"Reproduction checkpoint, {len(marks)} trials:", log)
     return len(marks)

@@ -42,6 +42,9 @@ from .optimizer import optimize_policy
 from .records import TrialRecord, rollout_violations
 
 log = logging.getLogger(__name__)
+#: what a trial's status says when the stuck rule searched again (bench_constraints prefix
+#: finds the first such trial by it)
+STUCK_WORDS = "barely lowered J"
 
 
 def data_from_rollouts(problem: Problem, rollouts: Sequence[Rollout]):
@@ -120,7 +123,7 @@ def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, 
     if not (flat or is_stuck):
         return res
     why = "the warm start made no progress" if flat else \
-        f"the last {config.stuck_trials} trials failed and barely lowered J"
+        f"the last {config.stuck_trials} trials failed and {STUCK_WORDS}"
     fresh = obj.policy.initial_params(p, np.random.default_rng([config.seed, k, 1]))
     again = optimize_policy(obj, fresh, **kw)
     log.info("trial %d: %s (J %.6g); fresh start: J %.6g", k, why, res.J, again.J)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..learning.config import LearnerConfig
 from .evaluate import EVAL
-from .folder import CONFIG, TRIALS, RunFolderError, trial_lines
+from .folder import CONFIG, TRIALS, RunFolderError, trial_lines, trial_npz
 
 
 def branch_run(src: Path, dst: Path, k: int, config: LearnerConfig) -> int:
@@ -25,7 +25,7 @@ def branch_run(src: Path, dst: Path, k: int, config: LearnerConfig) -> int:
         raise RunFolderError(f"{dst} exists; a branch is only written into a new folder")
     lines = trial_lines(src)
     k = min(int(k), len(lines))
-    missing = [f"trial_{i:03d}.npz" for i in range(k) if not (src / f"trial_{i:03d}.npz").exists()]
+    missing = [trial_npz(i) for i in range(k) if not (src / trial_npz(i)).exists()]
     if missing:
         raise RunFolderError(f"{src}: {', '.join(missing)} missing, so its trials cannot be "
                              "taken (a repository keeps only config.json and trials.jsonl)")
@@ -35,7 +35,7 @@ def branch_run(src: Path, dst: Path, k: int, config: LearnerConfig) -> int:
     (dst / CONFIG).write_text(json.dumps(payload, indent=2))
     (dst / TRIALS).write_text("".join(line + "\n" for line in lines[:k]))
     for i in range(k):
-        shutil.copy2(src / f"trial_{i:03d}.npz", dst)
+        shutil.copy2(src / trial_npz(i), dst)
     if k == len(lines) and (src / EVAL).exists():
         shutil.copy2(src / EVAL, dst)
     return k

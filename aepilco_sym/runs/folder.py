@@ -41,6 +41,11 @@ from ..util.cpu import cpu_fields
 
 CONFIG = "config.json"
 TRIALS = "trials.jsonl"
+
+
+def trial_npz(k: int) -> str:
+    """File name of trial k's arrays: trial_007.npz."""
+    return f"trial_{k:03d}.npz"
 LOCK = ".lock"
 
 
@@ -125,7 +130,6 @@ class SavedRun:
     env: str | None = None  # the Gymnasium id the run learns through; None: the built-in plant
     machines: tuple[str, ...] = ()  # the processors it ran on (cpu_name), from the start's
     # and each resume's record; () where config.json predates the machine record
-
 
     def load_problem(self) -> Problem:
         """The run's system, loaded from ``problem_source`` and checked against the settings
@@ -273,7 +277,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
             arrays[f"rollout{i}_{f}"] = getattr(r, f)
     tmp = out / f"trial_{rec.trial:03d}.tmp.npz"
     np.savez(tmp, **arrays)
-    os.replace(tmp, out / f"trial_{rec.trial:03d}.npz")
+    os.replace(tmp, out / trial_npz(rec.trial))
     lines = [ln for ln in trial_lines(out) if json.loads(ln)["trial"] < rec.trial]
     lines.append(json.dumps(rec.summary() | {"n_rollouts": len(rec.rollouts)}))
     atomic_write(out / TRIALS, ("\n".join(lines) + "\n").encode())
@@ -313,7 +317,7 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                      *CONSTRAINT_SCALARS):
             fields[name] = meta.get(name)  # absent in older run folders
         if arrays:
-            npz = Path(out) / f"trial_{k:03d}.npz"
+            npz = Path(out) / trial_npz(k)
             if not npz.exists():
                 raise RunFolderError(
                     f"{out}: trial {k} is in trials.jsonl but {npz.name} is missing, so the "
