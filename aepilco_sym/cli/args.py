@@ -55,3 +55,13 @@ def risk(text: str) -> float:
         raise argparse.ArgumentTypeError(f"--risk must be in (0, 0.5) (the per-step "
                                          f"probability of leaving the bounds), got {text!r}")
     return v
+
+
+def share(text: str) -> float:
+    """Type of --start-mixture: 0 (off) or a number in (0, 1)."""
+    v = finite("--start-mixture")(text)
+    if not 0 <= v < 1:
+        raise argparse.ArgumentTypeError(f"--start-mixture must be 0 (off) or in (0, 1) (the "
+                                         f"share of the start variance in the components' "
+                                         f"spread), got {text!r}")
+    return v

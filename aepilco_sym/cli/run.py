@@ -22,7 +22,7 @@ from ..problems import PROBLEMS, load_problem
 from ..runs import folder
 from ..runs.evaluate import EVAL
 from ..runs.runner import run_to_folder
-from .args import constraint_spec, finite, int_at_least, risk
+from .args import constraint_spec, finite, int_at_least, risk, share
 from .env import env_source
 
 #: Options a resumed run may change: they only say when the run ends.
@@ -35,7 +35,7 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "gp_stop_rtol", "fitc_ramp",
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
             "stuck_trials", "stuck_rtol", "stuck_explore", "stuck_explore_once",
-            "noisy_input")
+            "noisy_input", "start_mixture", "start_mixture_when")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -122,6 +122,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "noise cost more)")
     run.add_argument("--noisy-input", dest="noisy_input", action="store_true", default=None,
                      help=argparse.SUPPRESS)  # the default now; commands written before run
+    run.add_argument("--start-mixture", type=share, metavar="LAM",
+                     help="search on J averaged over 2 D + 1 Gaussians that together are the "
+                     "start distribution, LAM of its variance in their spread (e.g. 0.5), so "
+                     "the search sees the start states the policy fails from; costs 2 D + 1 "
+                     "times as much per evaluation (default 0: off)")
+    run.add_argument("--start-mixture-when", choices=("solved", "always"),
+                     help="with --start-mixture: from the trial after the first success "
+                     "(default) or in every trial")
     run.add_argument("--gp-stop-window", type=int_at_least("--gp-stop-window"), metavar="W",
                      help="GP training: end a fit once W L-BFGS-B iterations lowered its "
                      "objective by less than --gp-stop-rtol (relative); default: run every "

@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from ..native.build import cached_library
+from ..objective.numeric import mean_value_grad
 from ..problems.base import Problem
 from ..util.validate import as_array
 from .objective_c import DEFAULT_FLAGS, generate_objective
@@ -78,6 +79,7 @@ class CompiledObjective:
             literal_sign=self.literal_sign, backend=backend, flags=self.flags,
             noisy_input=objective.noisy_input)
         self._data = objective.data_args()
+        self._starts = objective.start_data()  # one list, or one per start component
 
     @property
     def n_params(self) -> int:
@@ -93,8 +95,7 @@ class CompiledObjective:
     def value_and_grad(self, theta) -> tuple[float, np.ndarray]:
         """J (float) and dJ/dtheta (n_params,) at theta (n_params,), compiled."""
         th = ca.DM(as_array(theta, "theta", (self.n_params,)))
-        J, g = self.function(th, *self._data)
-        return float(J), np.array(g).ravel()
+        return mean_value_grad(self.function, th, self._starts)
 
     def value(self, theta) -> float:
         return self.value_and_grad(theta)[0]

@@ -15,6 +15,7 @@ import numpy as np
 from ..gp.settings import GPTrainSettings
 from ..objective.constraints import CONSTRAINT_FORMS, risk_z
 from ..objective.numeric import RUNTIME_BACKENDS
+from ..objective.start_mixture import check_share
 from ..objective.terms import EXPLORATION_MODES
 from ..policy.make import POLICY_KINDS
 from ..problems.base import Problem
@@ -24,6 +25,8 @@ from .optimizer import METHODS as OPTIMIZERS
 from .records import TrialRecord, trials_to_success
 
 METHODS = ("pilco", "aepilco")
+#: When the start mixture applies (LearnerConfig.start_mixture_when).
+MIXTURE_WHEN = ("solved", "always")
 
 #: Settings renamed since run folders were first written: old name -> new name.
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
@@ -128,6 +131,16 @@ class LearnerConfig:
     """With ``stuck_explore``: a stuck run explores in every other trial and exploits in
     between (a trial explores when the run is stuck and the trial before it did not
     explore), instead of exploring in every trial until the first success."""
+    start_mixture: float = 0.0
+    """lam in (0, 1): the policy search averages J over 2 D0 + 1 Gaussians that together are
+    the start distribution, with the share lam of its variance in the spread of their means
+    (objective/start_mixture.py). Moment matching from the one Gaussian N(m0, S0) cannot see
+    a minority of starts the policy fails from; the mixture can, at 2 D0 + 1 times the cost
+    per evaluation. 0 = off."""
+    start_mixture_when: str = "solved"
+    """With ``start_mixture``: 'solved' = from the trial after the run's first success (the
+    search then makes a policy that works from most starts work from more), 'always' = in
+    every trial."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None
@@ -182,6 +195,7 @@ class LearnerConfig:
     def __post_init__(self):
         for name, allowed in (("method", METHODS), ("optimizer", OPTIMIZERS),
                               ("constraint_form", CONSTRAINT_FORMS),
+                              ("start_mixture_when", MIXTURE_WHEN),
                               ("policy", POLICY_KINDS), ("backend", RUNTIME_BACKENDS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
@@ -261,6 +275,10 @@ class LearnerConfig:
             raise ValueError(f"penalty_weight must be >= 0, got {self.penalty_weight}")
         if self.c_objective and self.constraints:
             raise ValueError("c_objective: the generated C objective has no constraints")
+        check_share(self.start_mixture)
+        if self.start_mixture and self.constraints:
+            raise ValueError("start_mixture is not available with chance constraints (their "
+                             "margins are per predicted Gaussian)")
 
     def constraint_set(self, problem: Problem) -> ConstraintSet | None:
         """The run's constraints resolved against ``problem`` (None when there are none);
@@ -271,6 +289,15 @@ class LearnerConfig:
         if self.c_objective:
             raise ValueError("c_objective: the generated C objective has no constraints")
         return problem.constraint_set(specs)
+
+    def start_mixture_at(self, records: Sequence[TrialRecord]) -> float:
+        """The start mixture's share lam for the trial after ``records`` (0: none)."""
+        if not self.start_mixture:
+            return 0.0
+        if self.start_mixture_when == "always" or any(r.success for r in records
+                                                      if r.trial > 0):
+            return float(self.start_mixture)
+        return 0.0
 
     def search_budget(self, trial: int) -> int:
         """Line searches of trial ``trial``'s policy search (1-based; budget_ramp)."""

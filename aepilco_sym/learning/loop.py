@@ -179,6 +179,9 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
     rule = config.success_rule()
     config.alpha_0(p.default_alpha)  # an AEPILCO run without a weight fails here, not later
     cons = config.constraint_set(p)  # and an unknown constrained state
+    if cons is not None and config.start_mixture:
+        raise ValueError(f"start_mixture is not available with chance constraints, and "
+                         f"{p.name} has its own; pass constraints=() to drop them")
     H = p.horizon
     history = list(history)
     if history and history[0].trial != 0:
@@ -214,6 +217,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         explore = explores(history, config)  # exploration on demand: a stuck PILCO run
         mode = "info-gain" if explore else config.exploration
         alpha = 0.0 if config.alpha_auto or explore else config.alpha_at(k, p.default_alpha)
+        mix = config.start_mixture_at(history)
         t = time.perf_counter()
         obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
                              literal_sign=config.literal_sign, backend=config.backend,
@@ -221,7 +225,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                              exploration=mode, constraints=cons,
                              risk=config.risk, constraint_form=config.constraint_form,
                              penalty=config.penalty_weight,  # IPOPT: of its first search
-                             noisy_input=config.noisy_input)
+                             noisy_input=config.noisy_input, start_mixture=mix)
         theta0 = obj.initial_params() if theta is None else theta
         if config.alpha_auto or explore:
             solved = sum(r.success for r in history if r.trial > 0)
@@ -252,7 +256,8 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                           t_cpu=time.process_time() - cpu,
                           exploration=mode,
                           J_cost=parts["cost"], J_explore=parts["explore"],
-                          pred_info=parts["info"], **_constraint_fields(parts, res),
+                          pred_info=parts["info"], start_mixture=mix,
+                          **_constraint_fields(parts, res),
                           **_violation_fields(cons, p, [roll]))
         rollouts.append(roll)
         history.append(rec)

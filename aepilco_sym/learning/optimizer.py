@@ -154,7 +154,10 @@ def _ipopt(objective, theta0, tr: BestTracker, max_iter: int, extra: dict | None
     """
     fns = objective.functions
     theta = ca.MX.sym("theta", objective.n_params)
-    J = fns.breakdown(theta, *objective.data_args())[0]  # first derivatives only
+    starts = objective.start_data()  # one input list, or one per start component
+    J = fns.breakdown(theta, *starts[0])[0]  # first derivatives only
+    if len(starts) > 1:
+        J = (J + sum(fns.breakdown(theta, *d)[0] for d in starts[1:])) / len(starts)
 
     cb = _IpoptIterates(objective.n_params, tr.record)
     opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,

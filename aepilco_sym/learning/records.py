@@ -46,6 +46,7 @@ class TrialRecord:
     J_cost: float | None = None  # J's two parts at the policy kept: sum_t E[c_t] ...
     J_explore: float | None = None  # ... and the weighted exploration term (J = sum of both)
     pred_info: np.ndarray | None = None  # (H,) predicted information gain I_t, t = 1..H
+    start_mixture: float | None = None  # the search's start mixture share lam (0: none)
     # chance constraints (objective/constraints.py), ncon of them; None: unconstrained run
     pred_margin: np.ndarray | None = None  # (ncon, H) predicted margin m_jt (>= 0: bounds kept)
     pred_con_mean: np.ndarray | None = None  # (ncon, H) predicted mean of each constrained s_t

@@ -21,6 +21,7 @@ from ..problems.constraints import ConstraintSet
 from ..util.validate import as_array, finite_scalar, integer
 from .constraints import CONSTRAINT_FORMS, risk_z
 from .graph import ObjectiveFunctions, build_objective
+from .start_mixture import check_share, mixture_moments, start_components
 from .terms import EXPLORATION_MODES
 
 #: Where the N-sized work of moment matching runs: 'compiled' (the fused C block), 'graph'
@@ -67,8 +68,12 @@ class Objective:
     constraint_form: str = "step"
     #: the policy predicted on noisy observations (objective/propagate.py, step 2)
     noisy_input: bool = False
+    #: J averaged over 2 D0 + 1 Gaussians that together are N(m0, S0) (objective/
+    #: start_mixture.py); the share lam of S0 moved into their spread, 0: the one Gaussian
+    start_mixture: float = 0.0
     _data: list = field(default_factory=list, repr=False)
     _con: list = field(default_factory=list, repr=False)
+    _starts: list = field(default_factory=list, repr=False)  # _data per start component
 
     def __post_init__(self):
         p = self.problem
@@ -79,6 +84,14 @@ class Objective:
         if self.constraints is not None:
             c = self.constraints
             self._con = [ca.DM(c.A), ca.DM(c.lo), ca.DM(c.hi), ca.DM(risk_z(self.risk))]
+        self._starts = [self._data]
+        if check_share(self.start_mixture) > 0:
+            if self.constraints is not None:
+                raise ValueError("start_mixture is not available with chance constraints "
+                                 "(their margins are per predicted Gaussian)")
+            means, covs = start_components(self.m0, self.S0, self.start_mixture)
+            self._starts = [[ca.DM(m), ca.DM(S), *self._data[2:]]
+                            for m, S in zip(means, covs, strict=True)]
 
     @property
     def n_params(self) -> int:
@@ -99,13 +112,20 @@ class Objective:
         penalty weight rho > 0, J + rho P and its gradient (the BFGS searches' objective)."""
         if self.penalised:
             return self.merit(theta, self.penalty)[:2]
-        J, g = self.functions.value_grad(self._theta(theta), *self._data)
-        return float(J) - self.J_offset, np.array(g).ravel()
+        return mean_value_grad(self.functions.value_grad, self._theta(theta), self._starts,
+                               self.J_offset)
 
     def value(self, theta) -> float:
         if self.penalised:
             return self.value_and_grad(theta)[0]
-        return float(self.functions.breakdown(self._theta(theta), *self._data)[0]) - self.J_offset
+        th = self._theta(theta)
+        J = sum(float(self.functions.breakdown(th, *d)[0]) for d in self._starts)
+        return J / len(self._starts) - self.J_offset
+
+    def start_data(self) -> list:
+        """The DM inputs after theta of each start component (one list: no mixture), whose
+        J and gradient value_and_grad averages."""
+        return [list(d) for d in self._starts]
 
     # ---- chance constraints (objective/constraints.py) -------------------------------------
     @property
@@ -165,13 +185,23 @@ class Objective:
         Var[c_t], ln|Sigma_t|, the information gain I_t (H,), M_t (H, D0), Sigma_t (H, D0, D0);
         with constraints also margin, con_mu, con_sd (ncon, H) and the penalty P (unweighted;
         J here never includes it)."""
-        J, Ec, Vc, LD, M, Sig, info = self.functions.breakdown(self._theta(theta), *self._data)
         D0, H = self.problem.n_state, self.H
-        Sig = np.array(Sig).reshape(D0, H, D0).transpose(1, 0, 2)  # blocks side by side
-        J, Ec = float(J) - self.J_offset, np.array(Ec).ravel()
-        out = {"J": J, "cost": float(Ec.sum()), "explore": J - float(Ec.sum()), "Ec": Ec,
-               "Vc": np.array(Vc).ravel(), "logdet": np.array(LD).ravel(),
-               "info": np.array(info).ravel(), "M": np.array(M).T, "Sigma": Sig}
+        th = self._theta(theta)
+        parts = []
+        for d in self._starts:
+            J, Ec, Vc, LD, M, Sig, info = self.functions.breakdown(th, *d)
+            parts.append((float(J), np.array(Ec).ravel(), np.array(Vc).ravel(),
+                          np.array(LD).ravel(), np.array(info).ravel(), np.array(M).T,
+                          np.array(Sig).reshape(D0, H, D0).transpose(1, 0, 2)))
+        J, Ec, Vc, LD, info, M, Sig = (np.array(v) for v in zip(*parts, strict=True))
+        # mixture: J and its terms are the components' means; the cost's and the state's
+        # predicted moments those of the equal-weight mixture
+        Ec_m, Vc_m = mixture_moments(Ec[..., None], Vc[..., None, None])
+        M_m, Sig_m = mixture_moments(M, Sig)
+        J, Ec_m = float(J.mean()) - self.J_offset, Ec_m[:, 0]
+        out = {"J": J, "cost": float(Ec_m.sum()), "explore": J - float(Ec_m.sum()),
+               "Ec": Ec_m, "Vc": Vc_m[:, 0, 0], "logdet": LD.mean(axis=0),
+               "info": info.mean(axis=0), "M": M_m, "Sigma": Sig_m}
         if self.constraints is not None:  # and, per constraint and step, the margins
             cv = self.constraint_values(theta)
             out |= {"margin": cv["margin"], "con_mu": cv["mu"], "con_sd": cv["sd"],
@@ -207,13 +237,28 @@ class Objective:
         return list(self._data)
 
 
+def mean_value_grad(value_grad: ca.Function, theta: ca.DM, starts: list,
+                    offset: float = 0.0) -> tuple[float, np.ndarray]:
+    """J - offset and dJ/dtheta (n_params,) averaged over the start components' inputs
+    ``starts`` (a list of input lists after theta), summed in their order."""
+    J, g = value_grad(theta, *starts[0])
+    J, g = float(J), np.array(g).ravel()
+    for d in starts[1:]:
+        Jk, gk = value_grad(theta, *d)
+        J, g = J + float(Jk), g + np.array(gk).ravel()
+    if len(starts) > 1:
+        J, g = J / len(starts), g / len(starts)
+    return J - offset, g
+
+
 def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0, log_hyp=None,
                    n_centres: int | None = None, H: int | None = None,
                    literal_sign: bool = False, backend: str = "auto",
                    horizon_mode: str = "inline", gp: GaussianProcess | None = None,
                    policy=None, exploration: str = "paper", constraints=None,
                    risk: float = 0.05, penalty: float = 0.0,
-                   constraint_form: str = "step", noisy_input: bool = False) -> Objective:
+                   constraint_form: str = "step", noisy_input: bool = False,
+                   start_mixture: float = 0.0) -> Objective:
     """The objective of ``problem`` on dynamics data X (n, D), Y (n, E).
 
     X rows are GP inputs in the problem's layout (cart pole: [x, xd, thd, sin th, cos th, u]),
@@ -230,6 +275,8 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     ``constraint_form`` chooses IPOPT's rows ('step' or 'smooth', objective/constraints.py).
     ``noisy_input``: predict the policy acting on noisy observations, the GP's noise
     variance / 2 per state (objective/propagate.py); off: the original package's J.
+    ``start_mixture``: lam in (0, 1) averages J over 2 D0 + 1 Gaussians that together are the
+    start distribution (objective/start_mixture.py); 0: J from N(m0, S0) itself.
     """
     if not isinstance(problem, Problem):
         raise ValueError(f"problem must be a Problem (e.g. aepilco_sym.problems.CARTPOLE), "
@@ -274,4 +321,5 @@ def make_objective(problem: Problem, X, Y, *, alpha: float = 0.0, seed: int = 0,
     theta0 = policy.initial_params(prob, np.random.default_rng(seed))
     return Objective(prob, gp, policy, alpha, fns, theta0, prob.m0, prob.S0, bool(literal_sign),
                      exploration, constraints=constraints, risk=float(risk), penalty=penalty,
-                     constraint_form=constraint_form, noisy_input=bool(noisy_input))
+                     constraint_form=constraint_form, noisy_input=bool(noisy_input),
+                     start_mixture=check_share(start_mixture))

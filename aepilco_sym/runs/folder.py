@@ -314,7 +314,7 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
         fields["J0"], fields["J"] = (float("nan") if v is None else v
                                      for v in (fields["J0"], fields["J"]))
         for name in ("opt_failed", "gp_evals", "t_cpu", "exploration", "J_cost", "J_explore",
-                     *CONSTRAINT_SCALARS):
+                     "start_mixture", *CONSTRAINT_SCALARS):
             fields[name] = meta.get(name)  # absent in older run folders
         if arrays:
             npz = Path(out) / trial_npz(k)

@@ -71,7 +71,8 @@ def replay_trial(out: Path, trial: int, problem: Problem | None = None) -> Trial
                          policy=make_policy(p, cfg.policy, cfg.n_centres),
                          exploration=cfg.exploration, constraints=cfg.constraint_set(p),
                          risk=cfg.risk, constraint_form=cfg.constraint_form,
-                         penalty=cfg.penalty_weight, noisy_input=cfg.noisy_input)
+                         penalty=cfg.penalty_weight, noisy_input=cfg.noisy_input,
+                         start_mixture=rec.start_mixture or 0.0)
     prev = recs[trial - 1].theta
     start = obj.initial_params() if prev is None else np.asarray(prev, float)
     return TrialReplay(cfg, rec, obj.with_reference(start), start)

@@ -192,6 +192,21 @@ def test_c_objective_in_the_loop_and_policy_codegen(tmp_path):
     assert list((out_p / "codegen").glob("*.c"))
 
 
+def test_start_mixture_options(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--start-mixture", "0.5",
+                    "--start-mixture-when", "always", "--out", str(out)]) == 0
+    cfg = folder.read_run(out).config
+    assert (cfg.start_mixture, cfg.start_mixture_when) == (0.5, "always")
+    assert folder.load_trials(out)[1].start_mixture == 0.5
+    capsys.readouterr()
+    for bad in ("1", "-0.2", "nan"):
+        assert run_cli(["run", "cartpole", "--start-mixture", bad, "--out",
+                        str(tmp_path / "x")]) == 2
+        assert "--start-mixture must be" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
 def test_random_rollouts_option(tmp_path, capsys):
     out = tmp_path / "run"
     assert run_cli(["run", "cartpole", "--trials", "1", *FAST, "--random-rollouts", "2",

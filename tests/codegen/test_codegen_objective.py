@@ -80,6 +80,18 @@ def test_compiled_objective_reused_per_shape_and_data_are_inputs():
     assert abs(Ja - Jb) > 1e-6 * abs(Jb)  # a's data really differ, so the check can fail
 
 
+def test_compiled_objective_averages_over_the_start_mixture():
+    obj = small_objective(backend="compiled", start_mixture=0.5)
+    co = codegen.CompiledObjective(obj)  # the shapes of the test above: no new compile
+    assert len(co.start_data()) == 2 * 4 + 1
+    for th in thetas(obj, k=2):
+        J, g = obj.value_and_grad(th)
+        Jc, gc = co.value_and_grad(th)
+        assert abs(Jc - J) <= 1e-10 * abs(J) and rel(gc, g) <= 1e-10
+    one = codegen.CompiledObjective(small_objective(backend="compiled"))
+    assert abs(one.value_and_grad(th)[0] - Jc) > 1e-6 * abs(Jc)  # the mixture is used
+
+
 def test_literal_sign_is_read_off_the_objective():
     for lit in (False, True):
         obj = small_objective(literal_sign=lit)

@@ -1,0 +1,76 @@
+"""Does the start mixture make a learned policy work from more start states? Paired replays.
+
+For each run folder: replay its last (or --trial) policy search once more with the start
+distribution split into 2 D0 + 1 Gaussians (objective/start_mixture.py, share --lam), from
+the same start policy, data, GP and budget, and run both policies (the recorded one and the
+mixture's) from the same --starts start states on the true plant (aepilco eval's draws).
+
+    python bench/bench_start_mixture.py paper_repro/runs/reference-gpramp/cartpole/pilco/seed{0..9} \
+        --lam 0.5 --out bench/results/start-mixture/cartpole-final.jsonl
+
+Each finished run appends one JSON line to --out (so an interrupted sweep keeps what it has,
+and a rerun skips the runs already there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from aepilco_sym.learning.optimizer import optimize_policy
+from aepilco_sym.runs.evaluate import evaluate_policy
+from aepilco_sym.runs.folder import load_trials, read_run
+from aepilco_sym.runs.replay import replay_trial
+
+
+def compare(run: Path, trial: int | None, lam: float, starts: int) -> dict:
+    """The recorded search's policy against the mixture search's, on ``starts`` starts."""
+    recs = load_trials(run, arrays=False)
+    k = recs[-1].trial if trial is None else trial
+    tr = replay_trial(run, k)
+    cfg, obj = tr.config, tr.objective
+    mix = replace(obj, start_mixture=lam)
+    t = time.perf_counter()
+    res = optimize_policy(mix, tr.start, method=cfg.optimizer,
+                          max_iter=cfg.search_budget(k), stall=cfg.stall())
+    t_search = time.perf_counter() - t
+    rule = read_run(run).config.success_rule()
+    ev = {name: evaluate_policy(obj.problem, obj.policy, theta, rule, n_starts=starts, seed=0,
+                                trial=k)
+          for name, theta in (("recorded", tr.record.theta), ("mixture", res.theta))}
+    return {"run": str(run), "trial": k, "lam": lam, "starts": starts,
+            "success_recorded": ev["recorded"].success_rate,
+            "success_mixture": ev["mixture"].success_rate,
+            "J_recorded": tr.record.J, "J_single_at_mixture_policy": obj.value(res.theta),
+            "J_mixture": res.J, "J_mixture_at_recorded_policy": mix.value(tr.record.theta),
+            "evals": res.n_eval, "status": res.status, "search_s": round(t_search, 1),
+            "recorded_search_s": round(tr.record.t_opt, 1)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("runs", nargs="+", type=Path)
+    ap.add_argument("--trial", type=int, default=None, help="default: each run's last")
+    ap.add_argument("--lam", type=float, default=0.5)
+    ap.add_argument("--starts", type=int, default=100)
+    ap.add_argument("--out", type=Path, required=True)
+    a = ap.parse_args(argv)
+    done = set()
+    if a.out.exists():
+        done = {(r["run"], r["lam"]) for r in map(json.loads, a.out.read_text().splitlines())}
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    for run in a.runs:
+        if (str(run), a.lam) in done:
+            continue
+        row = compare(run, a.trial, a.lam, a.starts)
+        print(json.dumps(row), flush=True)
+        with a.out.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
