@@ -127,9 +127,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "start distribution, LAM of its variance in their spread (e.g. 0.5), so "
                      "the search sees the start states the policy fails from; costs 2 D + 1 "
                      "times as much per evaluation (default 0: off)")
-    run.add_argument("--start-mixture-when", choices=("solved", "always"),
+    run.add_argument("--start-mixture-when", choices=("solved", "always", "last"),
                      help="with --start-mixture: from the trial after the first success "
-                     "(default) or in every trial")
+                     "(default), in every trial, or in the run's last trial only")
     run.add_argument("--gp-stop-window", type=int_at_least("--gp-stop-window"), metavar="W",
                      help="GP training: end a fit once W L-BFGS-B iterations lowered its "
                      "objective by less than --gp-stop-rtol (relative); default: run every "

@@ -26,7 +26,7 @@ from .records import TrialRecord, trials_to_success
 
 METHODS = ("pilco", "aepilco")
 #: When the start mixture applies (LearnerConfig.start_mixture_when).
-MIXTURE_WHEN = ("solved", "always")
+MIXTURE_WHEN = ("solved", "always", "last")
 
 #: Settings renamed since run folders were first written: old name -> new name.
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
@@ -140,7 +140,9 @@ class LearnerConfig:
     start_mixture_when: str = "solved"
     """With ``start_mixture``: 'solved' = from the trial after the run's first success (the
     search then makes a policy that works from most starts work from more), 'always' = in
-    every trial."""
+    every trial, 'last' = in the run's last trial only (``trials``, or ``stop_after_success``
+    trials after the first success), whose policy is the one a run hands over: one search at
+    the higher cost."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None
@@ -294,10 +296,13 @@ class LearnerConfig:
         """The start mixture's share lam for the trial after ``records`` (0: none)."""
         if not self.start_mixture:
             return 0.0
-        if self.start_mixture_when == "always" or any(r.success for r in records
-                                                      if r.trial > 0):
-            return float(self.start_mixture)
-        return 0.0
+        first, _ = trials_to_success(records)
+        k = records[-1].trial + 1 if records else 0
+        on = {"always": True, "solved": first is not None,
+              "last": k >= self.trials or (self.stop_after_success is not None
+                                           and first is not None
+                                           and k >= first + self.stop_after_success)}
+        return float(self.start_mixture) if on[self.start_mixture_when] else 0.0
 
     def search_budget(self, trial: int) -> int:
         """Line searches of trial ``trial``'s policy search (1-based; budget_ramp)."""

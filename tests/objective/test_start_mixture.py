@@ -116,18 +116,25 @@ def test_the_learner_applies_it_from_the_first_success_or_always():
     assert solved.start_mixture_at(rec[:3]) == solved.start_mixture_at(rec) == 0.5
     always = LearnerConfig(start_mixture=0.5, start_mixture_when="always")
     assert always.start_mixture_at(rec[:1]) == 0.5
+    last = LearnerConfig(trials=4, start_mixture=0.5, start_mixture_when="last")
+    assert last.start_mixture_at(rec[:3]) == 0.0 and last.start_mixture_at(rec) == 0.5
+    early = replace(last, trials=9, stop_after_success=2)  # ends at trial 2 + 2
+    assert early.start_mixture_at(rec[:3]) == 0.0 and early.start_mixture_at(rec) == 0.5
+    assert replace(last, trials=9).start_mixture_at(rec) == 0.0
     with pytest.raises(ValueError, match="start_mixture_when"):
         LearnerConfig(start_mixture=0.5, start_mixture_when="later")
 
 
 def test_a_run_records_the_mixture_and_its_trials_replay_exactly(tmp_path):
-    cfg = LearnerConfig(trials=1, max_iter=4, n_centres=5, seed=5, start_mixture=0.5,
-                        start_mixture_when="always")
+    cfg = LearnerConfig(trials=2, max_iter=4, n_centres=5, seed=5, start_mixture=0.5,
+                        start_mixture_when="last")
     recs = run_to_folder(CARTPOLE, cfg, tmp_path / "run", plots=False)
-    assert recs[1].start_mixture == 0.5
-    rp = replay_trial(tmp_path / "run", 1)
+    assert [r.start_mixture for r in recs[1:]] == [0.0, 0.5]
+    rp = replay_trial(tmp_path / "run", 2)
     assert rp.objective.start_mixture == 0.5 and len(rp.objective.start_data()) == 9
     res = rp.search()
-    assert (res.n_eval, res.J) == (recs[1].opt_evals, recs[1].J)
+    assert (res.n_eval, res.J) == (recs[2].opt_evals, recs[2].J)
     plain = list(learn(CARTPOLE, replace(cfg, start_mixture=0.0)))
-    assert plain[1].start_mixture == 0.0 and plain[1].J != recs[1].J
+    assert plain[1].J == recs[1].J  # the same run up to its last trial
+    np.testing.assert_array_equal(plain[1].theta, recs[1].theta)
+    assert plain[2].start_mixture == 0.0 and plain[2].J != recs[2].J
