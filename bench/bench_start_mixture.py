@@ -5,7 +5,8 @@ distribution split into 2 D0 + 1 Gaussians (objective/start_mixture.py, share --
 the same start policy, data, GP and budget, and run both policies (the recorded one and the
 mixture's) from the same --starts start states on the true plant (aepilco eval's draws).
 
-    python bench/bench_start_mixture.py paper_repro/runs/reference-gpramp/cartpole/pilco/seed{0..9} \
+    python bench/bench_start_mixture.py \
+        paper_repro/runs/reference-gpramp/cartpole/pilco/seed{0..9} \
         --lam 0.5 --out bench/results/start-mixture/cartpole-final.jsonl
 
 Each finished run appends one JSON line to --out (so an interrupted sweep keeps what it has,
