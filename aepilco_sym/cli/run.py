@@ -129,7 +129,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      "times as much per evaluation (default 0: off)")
     run.add_argument("--start-mixture-when", choices=("solved", "always", "last"),
                      help="with --start-mixture: from the trial after the first success "
-                     "(default), in every trial, or in the run's last trial only")
+                     "(default), in every trial, or in the last trial of a run that has succeeded")
     run.add_argument("--gp-stop-window", type=int_at_least("--gp-stop-window"), metavar="W",
                      help="GP training: end a fit once W L-BFGS-B iterations lowered its "
                      "objective by less than --gp-stop-rtol (relative); default: run every "

@@ -140,9 +140,9 @@ class LearnerConfig:
     start_mixture_when: str = "solved"
     """With ``start_mixture``: 'solved' = from the trial after the run's first success (the
     search then makes a policy that works from most starts work from more), 'always' = in
-    every trial, 'last' = in the run's last trial only (``trials``, or ``stop_after_success``
-    trials after the first success), whose policy is the one a run hands over: one search at
-    the higher cost."""
+    every trial, 'last' = in the last trial of a run that has succeeded (trial ``trials``, or
+    ``stop_after_success`` trials after the first success), whose policy is the one the run
+    hands over: one search at the higher cost, and none in a run that never succeeds."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None
@@ -299,9 +299,9 @@ class LearnerConfig:
         first, _ = trials_to_success(records)
         k = records[-1].trial + 1 if records else 0
         on = {"always": True, "solved": first is not None,
-              "last": k >= self.trials or (self.stop_after_success is not None
-                                           and first is not None
-                                           and k >= first + self.stop_after_success)}
+              "last": first is not None and (
+                  k >= self.trials or (self.stop_after_success is not None
+                                       and k >= first + self.stop_after_success))}
         return float(self.start_mixture) if on[self.start_mixture_when] else 0.0
 
     def search_budget(self, trial: int) -> int:

@@ -121,13 +121,16 @@ def test_the_learner_applies_it_from_the_first_success_or_always():
     early = replace(last, trials=9, stop_after_success=2)  # ends at trial 2 + 2
     assert early.start_mixture_at(rec[:3]) == 0.0 and early.start_mixture_at(rec) == 0.5
     assert replace(last, trials=9).start_mixture_at(rec) == 0.0
+    unsolved = [type("R", (), {"trial": t, "success": False})() for t in range(4)]
+    assert last.start_mixture_at(unsolved) == 0.0  # a run that never succeeded: no mixture
     with pytest.raises(ValueError, match="start_mixture_when"):
         LearnerConfig(start_mixture=0.5, start_mixture_when="later")
 
 
 def test_a_run_records_the_mixture_and_its_trials_replay_exactly(tmp_path):
+    # every controlled trial succeeds (cost < 2 always), so trial 2 is a solved run's last
     cfg = LearnerConfig(trials=2, max_iter=4, n_centres=5, seed=5, start_mixture=0.5,
-                        start_mixture_when="last")
+                        start_mixture_when="last", success_threshold=2.0)
     recs = run_to_folder(CARTPOLE, cfg, tmp_path / "run", plots=False)
     assert [r.start_mixture for r in recs[1:]] == [0.0, 0.5]
     rp = replay_trial(tmp_path / "run", 2)
