@@ -23,7 +23,7 @@ from pathlib import Path
 
 from aepilco_sym.learning.optimizer import optimize_policy
 from aepilco_sym.runs.evaluate import evaluate_policy
-from aepilco_sym.runs.folder import load_trials, read_run
+from aepilco_sym.runs.folder import RunFolderError, load_trials, read_run
 from aepilco_sym.runs.replay import replay_trial
 
 
@@ -66,7 +66,11 @@ def main(argv=None) -> int:
     for run in a.runs:
         if (str(run), a.lam) in done:
             continue
-        row = compare(run, a.trial, a.lam, a.starts)
+        try:
+            row = compare(run, a.trial, a.lam, a.starts)
+        except RunFolderError as exc:  # e.g. a run committed without its .npz files
+            print(f"skipped: {exc}", flush=True)
+            continue
         print(json.dumps(row), flush=True)
         with a.out.open("a") as f:
             f.write(json.dumps(row) + "\n")
