@@ -21,7 +21,6 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from aepilco_sym.learning.optimizer import optimize_policy
 from aepilco_sym.runs.evaluate import evaluate_policy
 from aepilco_sym.runs.folder import RunFolderError, load_trials, read_run
 from aepilco_sym.runs.replay import replay_trial
@@ -32,11 +31,10 @@ def compare(run: Path, trial: int | None, lam: float, starts: int) -> dict:
     recs = load_trials(run, arrays=False)
     k = recs[-1].trial if trial is None else trial
     tr = replay_trial(run, k)
-    cfg, obj = tr.config, tr.objective
+    obj = tr.objective
     mix = replace(obj, start_mixture=lam)
     t = time.perf_counter()
-    res = optimize_policy(mix, tr.start, method=cfg.optimizer,
-                          max_iter=cfg.search_budget(k), stall=cfg.stall())
+    res = replace(tr, objective=mix).search()  # the run's search, budget and stall rule
     t_search = time.perf_counter() - t
     rule = read_run(run).config.success_rule()
     ev = {name: evaluate_policy(obj.problem, obj.policy, theta, rule, n_starts=starts, seed=0,

@@ -15,7 +15,7 @@ import numpy as np
 from ..gp.settings import GPTrainSettings
 from ..objective.constraints import CONSTRAINT_FORMS, risk_z
 from ..objective.numeric import RUNTIME_BACKENDS
-from ..objective.start_mixture import check_share
+from ..objective.start_mixture import NO_CONSTRAINTS, check_share
 from ..objective.terms import EXPLORATION_MODES
 from ..policy.make import POLICY_KINDS
 from ..problems.base import Problem
@@ -279,8 +279,7 @@ class LearnerConfig:
             raise ValueError("c_objective: the generated C objective has no constraints")
         check_share(self.start_mixture)
         if self.start_mixture and self.constraints:
-            raise ValueError("start_mixture is not available with chance constraints (their "
-                             "margins are per predicted Gaussian)")
+            raise ValueError(NO_CONSTRAINTS)
 
     def constraint_set(self, problem: Problem) -> ConstraintSet | None:
         """The run's constraints resolved against ``problem`` (None when there are none);

@@ -21,7 +21,7 @@ from ..problems.constraints import ConstraintSet
 from ..util.validate import as_array, finite_scalar, integer
 from .constraints import CONSTRAINT_FORMS, risk_z
 from .graph import ObjectiveFunctions, build_objective
-from .start_mixture import check_share, mixture_moments, start_components
+from .start_mixture import NO_CONSTRAINTS, check_share, mixture_moments, start_components
 from .terms import EXPLORATION_MODES
 
 #: Where the N-sized work of moment matching runs: 'compiled' (the fused C block), 'graph'
@@ -87,8 +87,7 @@ class Objective:
         self._starts = [self._data]
         if check_share(self.start_mixture) > 0:
             if self.constraints is not None:
-                raise ValueError("start_mixture is not available with chance constraints "
-                                 "(their margins are per predicted Gaussian)")
+                raise ValueError(NO_CONSTRAINTS)
             means, covs = start_components(self.m0, self.S0, self.start_mixture)
             self._starts = [[ca.DM(m), ca.DM(S), *self._data[2:]]
                             for m, S in zip(means, covs, strict=True)]
