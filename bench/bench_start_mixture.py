@@ -26,21 +26,29 @@ from aepilco_sym.runs.folder import RunFolderError, load_trials, read_run
 from aepilco_sym.runs.replay import replay_trial
 
 
-def compare(run: Path, trial: int | None, lam: float, starts: int) -> dict:
-    """The recorded search's policy against the mixture search's, on ``starts`` starts."""
+def compare(run: Path, trial: int | None, lam: float, starts: int, refine: int | None = None
+            ) -> dict:
+    """The recorded search's policy against the mixture search's, on ``starts`` starts.
+
+    ``refine``: instead of repeating the search, continue from the recorded search's result
+    for at most this many line searches on the mixture (the plain search, then a short
+    mixture one)."""
     recs = load_trials(run, arrays=False)
     k = recs[-1].trial if trial is None else trial
     tr = replay_trial(run, k)
     obj = tr.objective
     mix = replace(obj, start_mixture=lam)
     t = time.perf_counter()
-    res = replace(tr, objective=mix).search()  # the run's search, budget and stall rule
+    if refine is None:
+        res = replace(tr, objective=mix).search()  # the run's search, budget and stall rule
+    else:
+        res = replace(tr, objective=mix, start=tr.record.theta).search(max_iter=refine)
     t_search = time.perf_counter() - t
     rule = read_run(run).config.success_rule()
     ev = {name: evaluate_policy(obj.problem, obj.policy, theta, rule, n_starts=starts, seed=0,
                                 trial=k)
           for name, theta in (("recorded", tr.record.theta), ("mixture", res.theta))}
-    return {"run": str(run), "trial": k, "lam": lam, "starts": starts,
+    return {"run": str(run), "trial": k, "lam": lam, "refine": refine, "starts": starts,
             "success_recorded": ev["recorded"].success_rate,
             "success_mixture": ev["mixture"].success_rate,
             "J_recorded": tr.record.J, "J_single_at_mixture_policy": obj.value(res.theta),
@@ -55,17 +63,21 @@ def main(argv=None) -> int:
     ap.add_argument("--trial", type=int, default=None, help="default: each run's last")
     ap.add_argument("--lam", type=float, default=0.5)
     ap.add_argument("--starts", type=int, default=100)
+    ap.add_argument("--refine", type=int, default=None, metavar="N",
+                    help="continue from the recorded policy for N line searches instead of "
+                         "repeating the search")
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args(argv)
     done = set()
     if a.out.exists():
-        done = {(r["run"], r["lam"]) for r in map(json.loads, a.out.read_text().splitlines())}
+        done = {(r["run"], r["lam"], r.get("refine"))
+                for r in map(json.loads, a.out.read_text().splitlines())}
     a.out.parent.mkdir(parents=True, exist_ok=True)
     for run in a.runs:
-        if (str(run), a.lam) in done:
+        if (str(run), a.lam, a.refine) in done:
             continue
         try:
-            row = compare(run, a.trial, a.lam, a.starts)
+            row = compare(run, a.trial, a.lam, a.starts, a.refine)
         except RunFolderError as exc:  # e.g. a run committed without its .npz files
             print(f"skipped: {exc}", flush=True)
             continue
