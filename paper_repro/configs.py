@@ -191,4 +191,4 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          stuck_trials=STUCK_TRIALS if variant in NOISY[1:] else None,
                          stuck_explore=STUCK_EXPLORE if variant in NOISY[2:] else None,
                          stuck_explore_once=variant == "reference-explore-once",
-                         start_mixture=0.0)  # no grid ran with it (objective/start_mixture.py)
+                         start_mixture=0.0)  # no grid ran with it (the default since 2026-12-21)

@@ -126,10 +126,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      help="search on J averaged over 2 D + 1 Gaussians that together are the "
                      "start distribution, LAM of its variance in their spread (e.g. 0.5), so "
                      "the search sees the start states the policy fails from; costs 2 D + 1 "
-                     "times as much per evaluation (default 0: off)")
+                     "times as much per evaluation (default 0.5 without chance constraints, "
+                     "off with them; 0: off)")
     run.add_argument("--start-mixture-when", choices=("solved", "always", "last"),
-                     help="with --start-mixture: from the trial after the first success "
-                     "(default), in every trial, or in the last trial of a run that has succeeded")
+                     help="when the start mixture applies: from the trial after the first "
+                     "success, in every trial, or in the last trial of a run that has "
+                     "succeeded (default), whose policy the run hands over")
     run.add_argument("--gp-stop-window", type=int_at_least("--gp-stop-window"), metavar="W",
                      help="GP training: end a fit once W L-BFGS-B iterations lowered its "
                      "objective by less than --gp-stop-rtol (relative); default: run every "

@@ -27,12 +27,16 @@ from .records import TrialRecord, trials_to_success
 METHODS = ("pilco", "aepilco")
 #: When the start mixture applies (LearnerConfig.start_mixture_when).
 MIXTURE_WHEN = ("solved", "always", "last")
+#: The start mixture's share in a run that leaves it unset and has no chance constraints
+#: (measured on paired final searches: bench/results/start-mixture/README.md).
+DEFAULT_MIXTURE = 0.5
 
 #: Settings renamed since run folders were first written: old name -> new name.
 RENAMED = {"kernel": "backend", "compiled": "c_objective"}
 #: Settings added, or whose default changed, after run folders were written without them: what
 #: a saved config that lacks one meant (from_dict).
-ABSENT = {"noisy_input": False, "stuck_trials": None, "fitc_ramp": False}
+ABSENT = {"noisy_input": False, "stuck_trials": None, "fitc_ramp": False, "start_mixture": 0.0,
+          "start_mixture_when": "solved"}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
 
@@ -131,18 +135,21 @@ class LearnerConfig:
     """With ``stuck_explore``: a stuck run explores in every other trial and exploits in
     between (a trial explores when the run is stuck and the trial before it did not
     explore), instead of exploring in every trial until the first success."""
-    start_mixture: float = 0.0
+    start_mixture: float | None = None
     """lam in (0, 1): the policy search averages J over 2 D0 + 1 Gaussians that together are
     the start distribution, with the share lam of its variance in the spread of their means
     (objective/start_mixture.py). Moment matching from the one Gaussian N(m0, S0) cannot see
     a minority of starts the policy fails from; the mixture can, at 2 D0 + 1 times the cost
-    per evaluation. 0 = off."""
-    start_mixture_when: str = "solved"
-    """With ``start_mixture``: 'solved' = from the trial after the run's first success (the
-    search then makes a policy that works from most starts work from more), 'always' = in
-    every trial, 'last' = in the last trial of a run that has succeeded (trial ``trials``, or
-    ``stop_after_success`` trials after the first success), whose policy is the one the run
-    hands over: one search at the higher cost, and none in a run that never succeeds."""
+    per evaluation. 0 = off. None (the default) = DEFAULT_MIXTURE in a run without chance
+    constraints and off in one with them, whose margins are per predicted Gaussian (run
+    folders written before this default read as off: ABSENT)."""
+    start_mixture_when: str = "last"
+    """When the start mixture applies: 'last' (the default) = in the last trial of a run that
+    has succeeded (trial ``trials``, or ``stop_after_success`` trials after the first
+    success), whose policy is the one the run hands over: one search at the higher cost, and
+    none in a run that never succeeds; 'solved' = from the trial after the run's first
+    success (the search then makes a policy that works from most starts work from more);
+    'always' = in every trial."""
     policy: str = "rbf"
     """Policy kind: 'rbf' (paper Eqs 18-19) or 'linear' (policy/)."""
     n_centres: int | None = None
@@ -277,7 +284,8 @@ class LearnerConfig:
             raise ValueError(f"penalty_weight must be >= 0, got {self.penalty_weight}")
         if self.c_objective and self.constraints:
             raise ValueError("c_objective: the generated C objective has no constraints")
-        check_share(self.start_mixture)
+        if self.start_mixture is not None:
+            check_share(self.start_mixture)
         if self.start_mixture and self.constraints:
             raise ValueError(NO_CONSTRAINTS)
 
@@ -291,9 +299,18 @@ class LearnerConfig:
             raise ValueError("c_objective: the generated C objective has no constraints")
         return problem.constraint_set(specs)
 
-    def start_mixture_at(self, records: Sequence[TrialRecord]) -> float:
+    def mixture_share(self, constrained: bool) -> float:
+        """The start mixture's share lam when it applies, in a run with chance constraints
+        or without them (0: never)."""
+        if self.start_mixture is None:
+            return 0.0 if constrained else DEFAULT_MIXTURE
+        return float(self.start_mixture)
+
+    def start_mixture_at(self, records: Sequence[TrialRecord], constrained: bool = False
+                         ) -> float:
         """The start mixture's share lam for the trial after ``records`` (0: none)."""
-        if not self.start_mixture:
+        lam = self.mixture_share(constrained)
+        if not lam:
             return 0.0
         first, _ = trials_to_success(records)
         k = records[-1].trial + 1 if records else 0
@@ -301,7 +318,7 @@ class LearnerConfig:
               "last": first is not None and (
                   k >= self.trials or (self.stop_after_success is not None
                                        and k >= first + self.stop_after_success))}
-        return float(self.start_mixture) if on[self.start_mixture_when] else 0.0
+        return lam if on[self.start_mixture_when] else 0.0
 
     def search_budget(self, trial: int) -> int:
         """Line searches of trial ``trial``'s policy search (1-based; budget_ramp)."""

@@ -218,7 +218,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         explore = explores(history, config)  # exploration on demand: a stuck PILCO run
         mode = "info-gain" if explore else config.exploration
         alpha = 0.0 if config.alpha_auto or explore else config.alpha_at(k, p.default_alpha)
-        mix = config.start_mixture_at(history)
+        mix = config.start_mixture_at(history, cons is not None)
         t = time.perf_counter()
         obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
                              literal_sign=config.literal_sign, backend=config.backend,

@@ -110,8 +110,8 @@ def test_the_mixture_refuses_chance_constraints():
 def test_the_learner_applies_it_from_the_first_success_or_always():
     rec = [type("R", (), {"trial": t, "success": s})() for t, s in
            ((0, False), (1, False), (2, True), (3, False))]
-    assert LearnerConfig().start_mixture_at(rec) == 0.0
-    solved = LearnerConfig(start_mixture=0.5)
+    assert LearnerConfig(start_mixture=0.0).start_mixture_at(rec) == 0.0
+    solved = LearnerConfig(start_mixture=0.5, start_mixture_when="solved")
     assert solved.start_mixture_at(rec[:2]) == 0.0
     assert solved.start_mixture_at(rec[:3]) == solved.start_mixture_at(rec) == 0.5
     always = LearnerConfig(start_mixture=0.5, start_mixture_when="always")
@@ -125,6 +125,34 @@ def test_the_learner_applies_it_from_the_first_success_or_always():
     assert last.start_mixture_at(unsolved) == 0.0  # a run that never succeeded: no mixture
     with pytest.raises(ValueError, match="start_mixture_when"):
         LearnerConfig(start_mixture=0.5, start_mixture_when="later")
+
+
+def test_by_default_a_solved_runs_last_search_uses_it_unless_the_run_is_constrained():
+    rec = [type("R", (), {"trial": t, "success": s})() for t, s in
+           ((0, False), (1, False), (2, True), (3, False))]
+    cfg = LearnerConfig(trials=4)
+    assert cfg.start_mixture is None and cfg.start_mixture_when == "last"
+    assert cfg.start_mixture_at(rec[:3]) == 0.0 and cfg.start_mixture_at(rec) == 0.5
+    assert cfg.start_mixture_at(rec, constrained=True) == 0.0
+    # chance constraints with the default are fine (the mixture is off), with a share not
+    assert LearnerConfig(constraints=[("x", -1.0, 1.0)]).mixture_share(True) == 0.0
+    # a run folder's config written before the default reads as off
+    old = {k: v for k, v in LearnerConfig().to_dict().items() if not k.startswith("start_")}
+    back = LearnerConfig.from_dict(old)
+    assert back.start_mixture == 0.0 and back.start_mixture_when == "solved"
+    assert LearnerConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_a_solved_runs_last_trial_uses_it_unless_the_problem_has_constraints():
+    # every controlled trial succeeds (cost < 2 always), so trial 2 is a solved run's last
+    cfg = LearnerConfig(trials=2, max_iter=2, n_centres=3, seed=1, success_threshold=2.0)
+    recs = list(learn(CARTPOLE, cfg))
+    assert recs[1].success and [r.start_mixture for r in recs[1:]] == [0.0, 0.5]
+    boxed = replace(CARTPOLE, constraints=(("x", -5.0, 5.0),))
+    recs = list(learn(boxed, cfg))
+    assert recs[1].success and [r.start_mixture for r in recs[1:]] == [0.0, 0.0]
+    with pytest.raises(ValueError, match="start_mixture is not available"):
+        list(learn(boxed, replace(cfg, start_mixture=0.5)))
 
 
 def test_a_run_records_the_mixture_and_its_trials_replay_exactly(tmp_path):
