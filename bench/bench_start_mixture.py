@@ -22,7 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from aepilco_sym.runs.evaluate import evaluate_policy
-from aepilco_sym.runs.folder import RunFolderError, load_trials, read_run
+from aepilco_sym.runs.folder import RunFolderError, load_trials
 from aepilco_sym.runs.replay import replay_trial
 
 
@@ -44,7 +44,7 @@ def compare(run: Path, trial: int | None, lam: float, starts: int, refine: int |
     else:
         res = replace(tr, objective=mix, start=tr.record.theta).search(max_iter=refine)
     t_search = time.perf_counter() - t
-    rule = read_run(run).config.success_rule()
+    rule = tr.config.success_rule()  # the run folder's own config
     ev = {name: evaluate_policy(obj.problem, obj.policy, theta, rule, n_starts=starts, seed=0,
                                 trial=k)
           for name, theta in (("recorded", tr.record.theta), ("mixture", res.theta))}
