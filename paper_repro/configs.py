@@ -191,4 +191,6 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          stuck_trials=STUCK_TRIALS if variant in NOISY[1:] else None,
                          stuck_explore=STUCK_EXPLORE if variant in NOISY[2:] else None,
                          stuck_explore_once=variant == "reference-explore-once",
-                         start_mixture=0.0)  # no grid ran with it (the default since 2026-12-21)
+                         # no grid ran with the start mixture (the learner's default since
+                         # 2026-12-21); 'solved' is what the committed folders recorded
+                         start_mixture=0.0, start_mixture_when="solved")

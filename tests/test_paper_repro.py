@@ -225,6 +225,21 @@ def test_checkpoints_commit_each_trial_with_its_npz_so_a_clone_can_resume(tmp_pa
     assert all(r.theta is not None for r in recs[1:])  # trial 0: the random rollout
 
 
+def test_every_committed_grid_folder_accepts_its_variants_config_so_it_resumes():
+    """A new learner default must not turn a committed grid run into "a different run"."""
+    from pathlib import Path
+
+    from aepilco_sym.runs.runner import load_problem
+
+    root = Path(run.DEFAULT_OUT)
+    folders = sorted(p.parent for p in root.glob("*/*/*/seed*/config.json"))
+    assert len(folders) > 20  # the committed grids are there
+    for out in folders:
+        variant, system, method, seed = out.relative_to(root).parts
+        config = make_config(system, method, int(seed[4:]), variant=variant)
+        folder.check_run(out, load_problem(system), config)  # raises on any difference
+
+
 def test_seed_list_runs_exactly_those_seeds(monkeypatch, capsys):
     seen = []
     monkeypatch.setattr(run, "run_grid", lambda tasks, **kw: seen.extend(tasks))
