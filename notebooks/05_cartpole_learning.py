@@ -144,7 +144,7 @@ show(fig, "05_full_run_cost.png")
 
 # %%
 if native.compiler() is not None:
-    rp = load_run_policy(out)  # the system, the policy object and theta of the last trial
+    rp = load_run_policy(out)  # the system, the policy object and theta the run hands over
     prob, pol, theta, k = rp.problem, rp.policy, rp.theta, rp.trial
     c_file, h_file = codegen.write_policy(prob, pol, theta, out / "codegen")
     so = codegen.compile_policy(c_file)

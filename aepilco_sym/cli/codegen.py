@@ -40,7 +40,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     po = sub.add_parser("policy", help="u = pi(x) of a saved run as C")
     po.add_argument("run_dir", type=Path)
     po.add_argument("--trial", type=int_at_least("--trial"), default=None,
-                    help="default: the last trial")
+                    help="default: the run's latest trial that succeeded, else its last")
     po.add_argument("--name", default="aepilco_policy", help="C function name")
     po.add_argument("--out", type=Path, default=None, help="default: RUN_DIR/codegen")
     po.add_argument("--compile", action="store_true",

@@ -17,7 +17,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     ev.add_argument("--starts", type=int_at_least("--starts"), default=100,
                     help="start states drawn from the system's start distribution")
     ev.add_argument("--trial", type=int_at_least("--trial"), default=None,
-                    help="default: the last trial")
+                    help="default: the run's latest trial that succeeded, else its last")
     ev.add_argument("--seed", type=int_at_least("--seed", 0), default=0)
     ev.add_argument("--no-plots", action="store_true", help="skip eval.png")
     return ev

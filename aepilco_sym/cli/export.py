@@ -19,7 +19,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     ex.add_argument("--to", type=Path, required=True, metavar="DIR",
                     help="the folder to write (new or empty)")
     ex.add_argument("--trial", type=int_at_least("--trial"), default=None,
-                    help="default: the last finished controlled trial")
+                    help="default: the run's latest trial that succeeded, else its last")
     ex.add_argument("--force", action="store_true",
                     help="replace DIR if it holds an earlier export")
     return ex

@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from ..learning.config import METHODS, LearnerConfig
 from ..learning.optimizer import METHODS as OPTIMIZERS
-from ..learning.records import TrialRecord, trials_to_success
+from ..learning.records import TrialRecord, handover_trial, trials_to_success
 from ..objective.constraints import CONSTRAINT_FORMS
 from ..objective.numeric import RUNTIME_BACKENDS
 from ..objective.terms import EXPLORATION_MODES
@@ -333,18 +333,20 @@ def cmd_run(a, ap) -> int:
     print(final_summary(records, problem.dt))
     ev = folder_eval(out, records)
     if ev is not None:
-        print(f"the final policy succeeds from {ev['n_success']} of {ev['n_starts']} start "
+        which = ("the final policy" if ev["trial"] == records[-1].trial else
+                 f"the policy the run hands over (trial {ev['trial']}, its last success)")
+        print(f"{which} succeeds from {ev['n_success']} of {ev['n_starts']} start "
               f"states ({100 * ev['success_rate']:.0f}%; aepilco eval {out} repeats it)")
     return 0
 
 
 def folder_eval(out: Path, records) -> dict | None:
-    """The run folder's evaluation (eval.json) if it is of the last trial."""
+    """The run folder's evaluation (eval.json) if it is of the policy the run hands over."""
     try:
         ev = json.loads((out / EVAL).read_text())
     except (OSError, ValueError):
         return None
-    return ev if ev.get("trial") == records[-1].trial else None
+    return ev if ev.get("trial") == handover_trial(records) else None
 
 
 def cmd_list() -> int:

@@ -5,7 +5,8 @@ paper Algorithm 1)."""
 from .config import METHODS, LearnerConfig, SuccessRule
 from .loop import data_from_rollouts, learn
 from .optimizer import OptimResult, optimize_policy
-from .records import TrialRecord, trials_to_success
+from .records import TrialRecord, handover_trial, trials_to_success
 
 __all__ = ["METHODS", "LearnerConfig", "OptimResult", "SuccessRule", "TrialRecord",
-           "data_from_rollouts", "learn", "optimize_policy", "trials_to_success"]
+           "data_from_rollouts", "handover_trial", "learn", "optimize_policy",
+           "trials_to_success"]

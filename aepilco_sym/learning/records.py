@@ -95,3 +95,13 @@ def trials_to_success(records: Sequence[TrialRecord]) -> tuple[int | None, bool]
     first = next((r.trial for r in ctrl if r.success), None)
     stayed = first is not None and all(r.success for r in ctrl if r.trial >= first)
     return first, stayed
+
+
+def handover_trial(records: Sequence[TrialRecord]) -> int | None:
+    """The trial whose policy a run hands over (eval, export, codegen, the Gymnasium policy):
+    its latest controlled trial that succeeded on the real system, else its latest controlled
+    trial; None without one. A run that relapses in its last trial hands over the policy that
+    last worked, not the one just seen to fail."""
+    ctrl = [r for r in records if r.trial > 0]  # each ran a learned policy
+    good = [r.trial for r in ctrl if r.success]
+    return good[-1] if good else (ctrl[-1].trial if ctrl else None)

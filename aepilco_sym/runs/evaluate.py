@@ -4,7 +4,8 @@
 N(mu0, S0), runs the deterministic policy on the true plant (observation noise as in
 learning; or on the run's rollout source, such as its Gymnasium environment) and applies the
 run's success rule to each rollout. ``evaluate_run`` does that for
-the last (or a chosen) trial of a run folder and writes eval.json and eval.png beside it.
+the policy a run folder hands over (its latest trial that succeeded, else its last; or a
+chosen trial) and writes eval.json and eval.png beside it.
 """
 
 from __future__ import annotations
@@ -72,8 +73,8 @@ def evaluate_policy(problem: Problem, policy, theta, rule: SuccessRule, *, n_sta
 def evaluate_run(run_dir, *, n_starts: int = 100, trial: int | None = None, seed: int = 0,
                  problem: Problem | None = None, plot: bool = True,
                  collect: Collect | None = None) -> Evaluation:
-    """Evaluate the last (or ``trial``'s) policy of a run folder on ``collect`` (None: the
-    built-in plant); writes eval.json (and eval.png) there."""
+    """Evaluate the policy a run folder hands over (load_run_policy), or ``trial``'s, on
+    ``collect`` (None: the built-in plant); writes eval.json (and eval.png) there."""
     run_dir = Path(run_dir)
     rp = load_run_policy(run_dir, trial, problem)
     rule = read_run(run_dir).config.success_rule()

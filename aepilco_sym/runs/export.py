@@ -38,7 +38,7 @@ C_NAME = "aepilco_policy"
 
 def export_policy(run_dir, out_dir, trial: int | None = None, force: bool = False,
                   problem: Problem | None = None) -> Path:
-    """Write the policy of ``run_dir``'s last finished controlled trial (or of ``trial``)
+    """Write the policy ``run_dir`` hands over (load_run_policy; or that of ``trial``)
     into the new folder ``out_dir``; returns it.
 
     An existing ``out_dir`` must be empty, or with ``force`` an earlier export (it is then

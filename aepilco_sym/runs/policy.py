@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..learning.records import handover_trial
 from ..policy.make import actions, make_policy
 from ..problems.base import Problem
 from .folder import load_trials, read_run
@@ -29,7 +30,8 @@ class RunPolicy:
 
 def load_run_policy(run_dir, trial: int | None = None, problem: Problem | None = None
                     ) -> RunPolicy:
-    """The policy of the last finished controlled trial of ``run_dir`` (or of ``trial``).
+    """The policy ``run_dir`` hands over (learning.records.handover_trial: its latest trial
+    that succeeded, else its last controlled trial), or that of ``trial``.
 
     ``problem`` defaults to the system the folder names. ValueError for a folder without a
     run or without a learned policy."""
@@ -38,8 +40,8 @@ def load_run_policy(run_dir, trial: int | None = None, problem: Problem | None =
     prob = saved.load_problem() if problem is None else problem
     recs = [r for r in load_trials(run_dir) if r.theta is not None]
     have = [r.trial for r in recs]
-    if trial is not None:
-        recs = [r for r in recs if r.trial == trial]
+    pick = handover_trial(recs) if trial is None else trial
+    recs = [r for r in recs if r.trial == pick]
     if not recs:
         what = f"trial {trial}" if trial is not None else "a finished controlled trial"
         raise ValueError(f"{run_dir}: no policy for {what} (trials with a policy: "

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..learning.config import LearnerConfig
 from ..learning.loop import learn
-from ..learning.records import TrialRecord, trials_to_success
+from ..learning.records import TrialRecord, handover_trial, trials_to_success
 from ..objective.constraints import risk_z
 from ..plant import Collect
 from ..problems import load_problem
@@ -55,7 +55,8 @@ def run_to_folder(problem: Problem, config: LearnerConfig, out: Path, *, plots: 
             records = folder.open_run(out, problem, config, env_id)  # refuses before writing
             records = _continue(problem, config, out, records, plots, progress, on_record,
                                 collect)
-            if eval_starts and config.finished(records) and _eval_trial(out) != records[-1].trial:
+            if (eval_starts and config.finished(records)
+                    and _eval_trial(out) != handover_trial(records)):
                 evaluate_run(out, n_starts=eval_starts, problem=problem, plot=plots,
                              collect=collect)
             return records

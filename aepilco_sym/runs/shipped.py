@@ -108,7 +108,7 @@ def shipped_from_run(rp: RunPolicy, run_dir, run_git_commit: str | None = None,
 
 def load_policy(path, trial: int | None = None) -> ShippedPolicy:
     """The policy in ``path``: an export folder (policy.json), or a run folder (config.json),
-    whose last finished controlled trial's policy it takes (or that of ``trial``).
+    whose handed-over policy it takes (load_run_policy; or that of ``trial``).
 
     PolicyFileError / RunFolderError (both ValueError) naming what is wrong otherwise."""
     path = Path(path)

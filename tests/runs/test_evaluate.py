@@ -53,6 +53,33 @@ def test_a_finished_run_evaluates_its_final_policy(tmp_path, capsys):
     assert exc.value.code == 2
 
 
+def test_a_run_hands_over_its_latest_success_not_a_last_trial_that_failed(tmp_path):
+    from aepilco_sym.learning import handover_trial
+    from aepilco_sym.runs import load_run_policy
+
+    out = tmp_path / "run"
+    runner.run_to_folder(CARTPOLE, LearnerConfig(trials=3, **FAST), out, plots=False,
+                         eval_starts=0)
+    recs = folder.load_trials(out)
+    assert not any(r.success for r in recs)  # 3 line searches: nothing solved
+    assert load_run_policy(out).trial == 3  # no success: the last trial's policy
+    # as in a run that relapsed: trial 2 succeeded, trial 3 failed
+    path = out / "trials.jsonl"
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    lines[2]["success"] = True
+    path.write_text("".join(json.dumps(r) + "\n" for r in lines))
+    assert handover_trial(folder.load_trials(out, arrays=False)) == 2
+    rp = load_run_policy(out)
+    assert rp.trial == 2 and np.array_equal(rp.theta, recs[2].theta)
+    assert not np.array_equal(rp.theta, recs[3].theta)
+    assert load_run_policy(out, 3).trial == 3  # a chosen trial is still that trial
+    # the finished run's evaluation is of the handed-over policy
+    runner.run_to_folder(CARTPOLE, LearnerConfig(trials=3, **FAST), out, plots=False,
+                         eval_starts=3)
+    assert json.loads((out / "eval.json").read_text())["trial"] == 2
+    assert evaluate_run(out, n_starts=3, plot=False).trial == 2
+
+
 def test_an_unfinished_run_is_not_evaluated(tmp_path, monkeypatch):
     real_learn = runner.learn
 
