@@ -224,7 +224,9 @@ def check_run(out: Path, problem: Problem, config: LearnerConfig,
         diff = sorted(k for k in a if k not in _ENDING and a[k] != b[k])
         if diff:
             what = ", ".join(f"{k}: {a[k]!r} there, {b[k]!r} now" for k in diff)
-            raise RunFolderError(f"{out} holds a different run ({what}); choose another --out")
+            raise RunFolderError(f"{out} holds a different run ({what}); continue it with its "
+                                 f"own settings (aepilco run --resume {out}) or choose "
+                                 "another --out")
     elif out.exists() and any(p.name != LOCK for p in out.iterdir()):
         raise RunFolderError(f"--out {out} is not empty and holds no aepilco run")
 

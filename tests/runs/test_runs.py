@@ -117,7 +117,8 @@ def test_folder_of_another_run_is_refused_untouched(tmp_path):
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     with pytest.raises(folder.RunFolderError, match="holds a run of 'cartpole'"):
         runner.run_to_folder(PENDUBOT, LearnerConfig(trials=1), out)
-    with pytest.raises(folder.RunFolderError, match="max_iter: 3 there, 4 now"):
+    with pytest.raises(folder.RunFolderError,
+                       match=r"max_iter: 3 there, 4 now\); continue it .* --resume"):
         runner.run_to_folder(CARTPOLE, LearnerConfig(trials=1, max_iter=4, n_centres=5), out)
     other = tmp_path / "other"
     other.mkdir()
