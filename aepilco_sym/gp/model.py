@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..blocks.gp_moments import gp_moments_function
 from ..util.validate import as_array, as_covariance
@@ -96,14 +97,16 @@ def gp_from_hyp(X, Y, hyp) -> GaussianProcess:
     X = as_array(X, "X", ("n", "D"))
     Y = as_array(Y, "Y", (X.shape[0], "E"))
     hyp = as_array(hyp, "log_hyp", (X.shape[1] + 2, Y.shape[1]))
-    beta, iK = precompute_full(X, Y, hyp)
+    with threadpool_limits(1):  # LAPACK rounds differently with each thread count
+        beta, iK = precompute_full(X, Y, hyp)
     return GaussianProcess(X, beta, iK, hyp, sparse=False)
 
 
 def fitc_from_hyp(X, Y, Xu, hyp, settings: GPTrainSettings | None = None) -> GaussianProcess:
     """FITC GP on data X (n, D), Y (n, E) at given inducing inputs Xu (Mu, D) and
     hyperparameters hyp (D+2, E) (no training); ``settings`` gives the Kuu jitter."""
-    beta, iK = precompute_fitc(X, Y, Xu, hyp, settings)
+    with threadpool_limits(1):  # LAPACK rounds differently with each thread count
+        beta, iK = precompute_fitc(X, Y, Xu, hyp, settings)
     return GaussianProcess(np.asarray(Xu, float), beta, iK, np.asarray(hyp, float),
                            sparse=True)
 

@@ -411,3 +411,31 @@ def test_noisy_input_is_the_default_but_not_for_folders_written_before():
 def test_noisy_input_goes_with_the_generated_c_objective():
     cfg = LearnerConfig(noisy_input=True, c_objective=True)
     assert cfg.noisy_input is True and cfg.c_objective is True
+
+
+def test_the_same_run_with_one_or_two_blas_threads():
+    """Same seed, same numbers whatever BLAS's thread count: multi-threaded LAPACK rounds
+    differently with each count, so the learner keeps its own BLAS work on one thread. At
+    N = 240 the GP's Cholesky and inverse differ in the last bits between 1 and 2 threads."""
+    from threadpoolctl import threadpool_limits
+
+    from aepilco_sym.gp.model import gp_from_hyp
+
+    cfg = LearnerConfig(trials=1, n_random=6, max_iter=3, n_centres=5, seed=3)
+    runs = []
+    for n in (2, 1):
+        with threadpool_limits(n):
+            runs.append(list(learn(CARTPOLE, cfg)))
+    (a0, a1), (b0, b1) = runs
+    assert a1.n_train == 240
+    assert np.array_equal(a1.theta, b1.theta) and a1.J == b1.J
+    assert np.array_equal(a1.pred_cost, b1.pred_cost)
+    rng = np.random.default_rng(0)  # the GP built from hyperparameters alone (replay)
+    X, Y = rng.standard_normal((300, 6)), rng.standard_normal((300, 4))
+    hyp = np.vstack([np.zeros((6, 4)), np.zeros((1, 4)), np.full((1, 4), -2.0)])
+    gps = []
+    for n in (2, 1):
+        with threadpool_limits(n):
+            gps.append(gp_from_hyp(X, Y, hyp))
+    assert np.array_equal(gps[0].beta, gps[1].beta)
+    assert np.array_equal(gps[0].iK_stacked(), gps[1].iK_stacked())
