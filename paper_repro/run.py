@@ -107,7 +107,9 @@ def _git_commit(out: Path, files: list, message: str, log) -> None:
     for cmd in (["git", "add", "-f", "--", *files],
                 ["git", "commit", "-q", "-m", f"{message} {rel}", "--", *files]):
         proc = subprocess.run(cmd, cwd=root, text=True, capture_output=True)
-        if proc.returncode != 0 and "nothing to commit" not in proc.stdout + proc.stderr:
+        said = proc.stdout + proc.stderr  # what git says when the files are already committed
+        if proc.returncode != 0 and not any(s in said for s in (
+                "nothing to commit", "nothing added to commit", "no changes added to commit")):
             log(f"{out}: git failed: {proc.stderr.strip() or proc.stdout.strip()}")
             return
 

@@ -225,6 +225,27 @@ def test_checkpoints_commit_each_trial_with_its_npz_so_a_clone_can_resume(tmp_pa
     assert all(r.theta is not None for r in recs[1:])  # trial 0: the random rollout
 
 
+def test_committing_files_already_committed_is_quiet(tmp_path):
+    """A checkpoint that finds no new trial (the run's last look before its final commit)
+    reports no git failure."""
+    import subprocess
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    for k, v in (("user.email", "t@t"), ("user.name", "t")):
+        subprocess.run(["git", "config", k, v], cwd=tmp_path, check=True)
+    (tmp_path / "other.txt").write_text("not ours")  # untracked work of someone else
+    f = tmp_path / "runs" / "trials.jsonl"
+    f.parent.mkdir()
+    f.write_text("{}\n")
+    said = []
+    run._git_commit(f.parent, [f], "first", said.append)
+    run._git_commit(f.parent, [f], "again", said.append)
+    assert said == []
+    log = subprocess.run(["git", "log", "--oneline"], cwd=tmp_path, text=True,
+                         capture_output=True).stdout
+    assert len(log.splitlines()) == 1
+
+
 def test_every_committed_grid_folder_accepts_its_variants_config_so_it_resumes():
     """A new learner default must not turn a committed grid run into "a different run"."""
     from pathlib import Path
