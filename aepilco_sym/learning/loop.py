@@ -29,7 +29,6 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ..codegen.compiled import CompiledObjective
 from ..gp.model import fit_gp
@@ -208,62 +207,59 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         if config.finished(history):
             return
         rng = np.random.default_rng([config.seed, k])
-        # BLAS on one thread: multi-threaded LAPACK rounds differently with each thread
-        # count, so a seed would give other numbers on another machine
-        with threadpool_limits(1):
-            cpu = time.process_time()
-            X, Y = data_from_rollouts(p, rollouts)
-            t = time.perf_counter()
-            sparse = len(X) > p.n_inducing
-            gp = fit_gp(X, Y, seed=config.seed + k, hyp0=hyp, n_inducing=p.n_inducing,
-                        settings=config.gp_settings(len(X), p.n_inducing),
-                        Xu0=Xu if (sparse and Xu is not None) else None)
-            t_gp = time.perf_counter() - t
-            explore = explores(history, config)  # exploration on demand: a stuck PILCO run
-            mode = "info-gain" if explore else config.exploration
-            alpha = 0.0 if config.alpha_auto or explore else config.alpha_at(k, p.default_alpha)
-            mix = config.start_mixture_at(history, cons is not None)
-            t = time.perf_counter()
-            obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
-                                 literal_sign=config.literal_sign, backend=config.backend,
-                                 policy=make_policy(p, config.policy, config.n_centres),
-                                 exploration=mode, constraints=cons,
-                                 risk=config.risk, constraint_form=config.constraint_form,
-                                 penalty=config.penalty_weight,  # IPOPT: of its first search
-                                 noisy_input=config.noisy_input, start_mixture=mix)
-            theta0 = obj.initial_params() if theta is None else theta
-            if config.alpha_auto or explore:
-                solved = sum(r.success for r in history if r.trial > 0)
-                fraction = config.stuck_explore if explore else config.auto_fraction
-                alpha = auto_alpha(obj.breakdown(theta0), mode, fraction, solved)
-                obj = obj.with_alpha(alpha)
-            obj = obj.with_reference(theta0)  # 'normalised': its term is 0 at the start policy
-            if config.c_objective:
-                obj = CompiledObjective(obj)
-            cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
-            res = _search(obj, theta0, config, p, k, cb, not explore and stuck(history, config))
-            t_opt = time.perf_counter() - t
-            theta = res.theta
-            parts = obj.breakdown(theta)
-            t = time.perf_counter()
-            def act(x_obs, _t, theta=theta, pol=obj.policy):
-                return actions(p, pol, theta, x_obs)[0]
+        cpu = time.process_time()
+        X, Y = data_from_rollouts(p, rollouts)
+        t = time.perf_counter()
+        sparse = len(X) > p.n_inducing
+        gp = fit_gp(X, Y, seed=config.seed + k, hyp0=hyp, n_inducing=p.n_inducing,
+                    settings=config.gp_settings(len(X), p.n_inducing),
+                    Xu0=Xu if (sparse and Xu is not None) else None)
+        t_gp = time.perf_counter() - t
+        explore = explores(history, config)  # exploration on demand: a stuck PILCO run
+        mode = "info-gain" if explore else config.exploration
+        alpha = 0.0 if config.alpha_auto or explore else config.alpha_at(k, p.default_alpha)
+        mix = config.start_mixture_at(history, cons is not None)
+        t = time.perf_counter()
+        obj = make_objective(p, None, None, gp=gp, alpha=alpha, seed=config.seed,
+                             literal_sign=config.literal_sign, backend=config.backend,
+                             policy=make_policy(p, config.policy, config.n_centres),
+                             exploration=mode, constraints=cons,
+                             risk=config.risk, constraint_form=config.constraint_form,
+                             penalty=config.penalty_weight,  # IPOPT: of its first search
+                             noisy_input=config.noisy_input, start_mixture=mix)
+        theta0 = obj.initial_params() if theta is None else theta
+        if config.alpha_auto or explore:
+            solved = sum(r.success for r in history if r.trial > 0)
+            fraction = config.stuck_explore if explore else config.auto_fraction
+            alpha = auto_alpha(obj.breakdown(theta0), mode, fraction, solved)
+            obj = obj.with_alpha(alpha)
+        obj = obj.with_reference(theta0)  # 'normalised': its term is 0 at the start policy
+        if config.c_objective:
+            obj = CompiledObjective(obj)
+        cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
+        res = _search(obj, theta0, config, p, k, cb, not explore and stuck(history, config))
+        t_opt = time.perf_counter() - t
+        theta = res.theta
+        parts = obj.breakdown(theta)
+        t = time.perf_counter()
+        def act(x_obs, _t, theta=theta, pol=obj.policy):
+            return actions(p, pol, theta, x_obs)[0]
 
-            roll = _checked(collect(act, H, rng), p, H)
-            t_roll = time.perf_counter() - t
-            real = roll.cost[1:]
-            hyp, Xu = gp.hyp, (gp.X if gp.sparse else None)
-            rec = TrialRecord(k, len(X), alpha, t_gp, t_opt, t_roll, res.status, res.n_iter,
-                              res.n_eval, res.J0, res.J, parts["Ec"],
-                              np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
-                              rule(real), [roll], hyp, Xu, theta, parts["logdet"],
-                              opt_failed=res.n_failed, gp_evals=gp.train_evals,
-                              t_cpu=time.process_time() - cpu,
-                              exploration=mode,
-                              J_cost=parts["cost"], J_explore=parts["explore"],
-                              pred_info=parts["info"], start_mixture=mix,
-                              **_constraint_fields(parts, res),
-                              **_violation_fields(cons, p, [roll]))
+        roll = _checked(collect(act, H, rng), p, H)
+        t_roll = time.perf_counter() - t
+        real = roll.cost[1:]
+        hyp, Xu = gp.hyp, (gp.X if gp.sparse else None)
+        rec = TrialRecord(k, len(X), alpha, t_gp, t_opt, t_roll, res.status, res.n_iter,
+                          res.n_eval, res.J0, res.J, parts["Ec"],
+                          np.sqrt(np.maximum(parts["Vc"], 0)), real, roll.x_true[-1],
+                          rule(real), [roll], hyp, Xu, theta, parts["logdet"],
+                          opt_failed=res.n_failed, gp_evals=gp.train_evals,
+                          t_cpu=time.process_time() - cpu,
+                          exploration=mode,
+                          J_cost=parts["cost"], J_explore=parts["explore"],
+                          pred_info=parts["info"], start_mixture=mix,
+                          **_constraint_fields(parts, res),
+                          **_violation_fields(cons, p, [roll]))
         rollouts.append(roll)
         history.append(rec)
         log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)
