@@ -104,14 +104,17 @@ def _git_commit(out: Path, files: list, message: str, log) -> None:
     root = Path(top.stdout.strip())
     rel = out.relative_to(root)
     files = [str(f) for f in files]
-    for cmd in (["git", "add", "-f", "--", *files],
-                ["git", "commit", "-q", "-m", f"{message} {rel}", "--", *files]):
-        proc = subprocess.run(cmd, cwd=root, text=True, capture_output=True)
-        said = proc.stdout + proc.stderr  # what git says when the files are already committed
-        if proc.returncode != 0 and not any(s in said for s in (
-                "nothing to commit", "nothing added to commit", "no changes added to commit")):
-            log(f"{out}: git failed: {proc.stderr.strip() or proc.stdout.strip()}")
-            return
+
+    def git(*args):
+        return subprocess.run(["git", *args], cwd=root, text=True, capture_output=True)
+
+    proc = git("add", "-f", "--", *files)
+    if proc.returncode == 0 and git("diff", "--cached", "--quiet", "--", *files).returncode == 0:
+        return  # already committed as they are: nothing to do
+    if proc.returncode == 0:
+        proc = git("commit", "-q", "-m", f"{message} {rel}", "--", *files)
+    if proc.returncode != 0:
+        log(f"{out}: git failed: {proc.stderr.strip() or proc.stdout.strip()}")
 
 
 def run_grid(tasks, *, workers: int = 2, client=None, log=print, commit: bool = False,

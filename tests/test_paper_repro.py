@@ -250,7 +250,7 @@ def test_every_committed_grid_folder_accepts_its_variants_config_so_it_resumes()
     """A new learner default must not turn a committed grid run into "a different run"."""
     from pathlib import Path
 
-    from aepilco_sym.runs.runner import load_problem
+    from aepilco_sym.problems import load_problem
 
     root = Path(run.DEFAULT_OUT)
     folders = sorted(p.parent for p in root.glob("*/*/*/seed*/config.json"))
