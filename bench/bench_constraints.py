@@ -4,10 +4,12 @@ search with the same constraints as a penalty (learning/constrained.py, objectiv
 Usage:
     python bench/bench_constraints.py run [--limit 0.3] [--risk 0.05] [--seeds 0 1 ...]
         [--methods ipopt bfgs-wp] [--trials 10] [--random-rollouts 1]
-        [--stop-after-success 2] [--stuck-trials 3] [--no-noisy-input] [--minutes 60]
+        [--stop-after-success 2] [--stuck-trials 3] [--stuck-explore F] [--no-noisy-input]
+        [--minutes 60]
         [--out bench/results/constraints] [--no-commit]
     python bench/bench_constraints.py report [--out bench/results/constraints]
     python bench/bench_constraints.py prefix --from DIR --out DIR2 [--stuck-trials 0]
+        [--stuck-explore F]
     python bench/bench_constraints.py timing [--sizes 80 160]
 
 ``run``: for each seed in turn, each method in turn (one learning run at a time, one BLAS
@@ -23,9 +25,10 @@ track in controlled trials (and in how many trials), the largest excursion, and 
 seconds per policy search (graph building included, as in the records' t_opt).
 
 ``prefix``: the other half of a paired comparison of the stuck rule: each run of DIR as a
-new run in DIR2 with ``--stuck-trials`` K (default 0, off), holding DIR's trials before the
-first one the rule changed (runs/branch.py); ``run --stuck-trials K --out DIR2`` with DIR's
-other settings continues them. Needs DIR's .npz files (the machine that ran it).
+new run in DIR2 with ``--stuck-trials`` K (default 0, off) and ``--stuck-explore`` F (default
+off), holding DIR's trials before the first one the rule changed (runs/branch.py); ``run
+--stuck-trials K [--stuck-explore F] --out DIR2`` with DIR's other settings continues them.
+Needs DIR's .npz files (the machine that ran it).
 
 ``timing``: seconds per evaluation of each Function a constrained search calls (cart pole,
 synthetic GP data of N points at fixed hyperparameters, H = 40, 100 centres, |x| <= 0.3):
@@ -66,7 +69,11 @@ def config(method: str, seed: int, a) -> LearnerConfig:
                          stop_after_success=a.stop_after_success,
                          constraints=(("x", -a.limit, a.limit),), risk=a.risk,
                          penalty_weight=a.penalty_weight, n_random=a.random_rollouts,
-                         stuck_trials=a.stuck_trials, noisy_input=a.noisy_input)
+                         stuck_trials=a.stuck_trials, stuck_explore=a.stuck_explore,
+                         noisy_input=a.noisy_input,
+                         # what every folder here records (with constraints the mixture is
+                         # off whatever the default), so they resume after the default's change
+                         start_mixture=0.0, start_mixture_when="solved")
 
 
 def commit(out: Path) -> None:
@@ -97,7 +104,11 @@ def cmd_run(a) -> None:
                 print(f"{out}: finished, skipped")
                 continue
             t = time.perf_counter()
-            recs = runner.run_to_folder(CARTPOLE, cfg, out, plots=False)
+            try:
+                recs = runner.run_to_folder(CARTPOLE, cfg, out, plots=False)
+            except folder.RunFolderError as e:
+                print(f"skipped: {e}", flush=True)
+                continue
             print(f"{out}: {len(recs) - 1} trials in {time.perf_counter() - t:.0f} s; "
                   + row(recs)[1], flush=True)
             if a.commit:
@@ -111,7 +122,8 @@ def cmd_prefix(a) -> None:
     for src in sorted(p for p in a.src.glob("*-seed*") if (p / folder.TRIALS).exists()):
         recs = folder.load_trials(src, arrays=False)
         k = next((r.trial for r in recs if STUCK_WORDS in r.opt_status), len(recs))
-        cfg = dataclasses.replace(folder.read_run(src).config, stuck_trials=a.stuck_trials)
+        cfg = dataclasses.replace(folder.read_run(src).config, stuck_trials=a.stuck_trials,
+                                  stuck_explore=a.stuck_explore)
         n = branch_run(src, a.out / src.name, k, cfg)
         print(f"{a.out / src.name}: trials 0-{n - 1} of {src.name}'s {len(recs)}")
 
@@ -221,10 +233,13 @@ def main():
                      help="predict the policy on the latent state (LearnerConfig.noisy_input "
                      "off, as in the grids before 2026-12-17)")
     run.add_argument("--minutes", type=float, default=60.0)
+    for p in (run, prefix := sub.add_parser("prefix")):
+        p.add_argument("--stuck-explore", type=float, default=None, metavar="F",
+                       help="a stuck run explores (information gain, alpha 'auto' at fraction "
+                       "F) instead of starting afresh (LearnerConfig.stuck_explore)")
     run.add_argument("--no-commit", dest="commit", action="store_false")
     for p in (run, sub.add_parser("report")):
         p.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "constraints")
-    prefix = sub.add_parser("prefix")
     prefix.add_argument("--from", dest="src", type=Path, required=True)
     prefix.add_argument("--out", type=Path, required=True)
     prefix.add_argument("--stuck-trials", type=int, default=0)
