@@ -5,11 +5,11 @@ Usage:
     python bench/bench_constraints.py run [--limit 0.3] [--risk 0.05] [--seeds 0 1 ...]
         [--methods ipopt bfgs-wp] [--trials 10] [--random-rollouts 1]
         [--stop-after-success 2] [--stuck-trials 3] [--stuck-explore F] [--no-noisy-input]
-        [--minutes 60]
+        [--no-polish] [--minutes 60]
         [--out bench/results/constraints] [--no-commit]
     python bench/bench_constraints.py report [--out bench/results/constraints]
     python bench/bench_constraints.py prefix --from DIR --out DIR2 [--stuck-trials 0]
-        [--stuck-explore F]
+        [--stuck-explore F] [--polish]
     python bench/bench_constraints.py timing [--sizes 80 160]
 
 ``run``: for each seed in turn, each method in turn (one learning run at a time, one BLAS
@@ -28,6 +28,9 @@ seconds per policy search (graph building included, as in the records' t_opt).
 new run in DIR2 with ``--stuck-trials`` K (default 0, off) and ``--stuck-explore`` F (default
 off), holding DIR's trials before the first one the rule changed (runs/branch.py); ``run
 --stuck-trials K [--stuck-explore F] --out DIR2`` with DIR's other settings continues them.
+With ``--polish`` the other arm is DIR's settings with IPOPT's polish on (DIR ran without
+it; give ``--stuck-trials`` DIR's value), from the first trial whose penalty point was outside
+the bounds.
 Needs DIR's .npz files (the machine that ran it).
 
 ``timing``: seconds per evaluation of each Function a constrained search calls (cart pole,
@@ -73,7 +76,8 @@ def config(method: str, seed: int, a) -> LearnerConfig:
                          noisy_input=a.noisy_input,
                          # what every folder here records (with constraints the mixture is
                          # off whatever the default), so they resume after the default's change
-                         start_mixture=0.0, start_mixture_when="solved")
+                         start_mixture=0.0, start_mixture_when="solved",
+                         feasible_polish=a.polish)
 
 
 def commit(out: Path) -> None:
@@ -121,9 +125,14 @@ def cmd_prefix(a) -> None:
     the rule never fired): `run --stuck-trials K --out OUT` then continues them."""
     for src in sorted(p for p in a.src.glob("*-seed*") if (p / folder.TRIALS).exists()):
         recs = folder.load_trials(src, arrays=False)
-        k = next((r.trial for r in recs if STUCK_WORDS in r.opt_status), len(recs))
-        cfg = dataclasses.replace(folder.read_run(src).config, stuck_trials=a.stuck_trials,
-                                  stuck_explore=a.stuck_explore)
+        if a.polish_on:  # the polish acts first where IPOPT started outside the bounds
+            k = next((r.trial for r in recs if r.trial > 0 and r.opt_restored), len(recs))
+        else:
+            k = next((r.trial for r in recs if STUCK_WORDS in r.opt_status), len(recs))
+        cfg = folder.read_run(src).config
+        cfg = dataclasses.replace(cfg, stuck_trials=a.stuck_trials,
+                                  stuck_explore=a.stuck_explore,
+                                  feasible_polish=a.polish_on or cfg.feasible_polish)
         n = branch_run(src, a.out / src.name, k, cfg)
         print(f"{a.out / src.name}: trials 0-{n - 1} of {src.name}'s {len(recs)}")
 
@@ -232,6 +241,9 @@ def main():
     run.add_argument("--no-noisy-input", dest="noisy_input", action="store_false",
                      help="predict the policy on the latent state (LearnerConfig.noisy_input "
                      "off, as in the grids before 2026-12-17)")
+    run.add_argument("--no-polish", dest="polish", action="store_false",
+                     help="IPOPT restores a penalty point outside the bounds itself "
+                     "(LearnerConfig.feasible_polish off, as before 2026-12-21)")
     run.add_argument("--minutes", type=float, default=60.0)
     for p in (run, prefix := sub.add_parser("prefix")):
         p.add_argument("--stuck-explore", type=float, default=None, metavar="F",
@@ -243,6 +255,9 @@ def main():
     prefix.add_argument("--from", dest="src", type=Path, required=True)
     prefix.add_argument("--out", type=Path, required=True)
     prefix.add_argument("--stuck-trials", type=int, default=0)
+    prefix.add_argument("--polish", dest="polish_on", action="store_true",
+                        help="the other arm turns IPOPT's polish on (DIR ran without it), "
+                        "from the first trial whose penalty point was outside the bounds")
     timing = sub.add_parser("timing")
     timing.add_argument("--sizes", type=int, nargs="+", default=[80, 160])
     a = ap.parse_args()

@@ -193,4 +193,7 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          stuck_explore_once=variant == "reference-explore-once",
                          # no grid ran with the start mixture (the learner's default since
                          # 2026-12-21); 'solved' is what the committed folders recorded
-                         start_mixture=0.0, start_mixture_when="solved")
+                         start_mixture=0.0, start_mixture_when="solved",
+                         # IPOPT's polish (2026-12-21) needs constraints, which no grid has;
+                         # pinned as the committed folders read
+                         feasible_polish=False)

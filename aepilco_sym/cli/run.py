@@ -35,7 +35,7 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "gp_stop_rtol", "fitc_ramp",
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
             "stuck_trials", "stuck_rtol", "stuck_explore", "stuck_explore_once",
-            "noisy_input", "start_mixture", "start_mixture_when")
+            "noisy_input", "start_mixture", "start_mixture_when", "feasible_polish")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -167,6 +167,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--penalty-weight", type=finite("--penalty-weight"), metavar="RHO",
                      help="the BFGS searches: weight of the constraint penalty (default 100; "
                      "ipopt takes them as constraints)")
+    run.add_argument("--no-polish", dest="feasible_polish", action="store_false",
+                     default=None,
+                     help="ipopt: restore a penalty-search point outside the bounds by IPOPT "
+                     "itself (default: first carry it inside by penalty searches with a "
+                     "growing weight)")
     run.add_argument("--out", type=Path, default=None,
                      help="run folder (default runs/SYSTEM-METHOD-seedS); rerunning into it "
                      "continues after the last finished trial")
@@ -184,7 +189,7 @@ def _option(setting: str) -> str:
     """The option name of a setting (--constraint is repeated into 'constraints')."""
     named = {"constraints": "constraint", "n_random": "random-rollouts",
              "fresh_start": "no-fresh-start", "noisy_input": "no-noisy-input",
-             "fitc_ramp": "no-fitc-ramp"}
+             "fitc_ramp": "no-fitc-ramp", "feasible_polish": "no-polish"}
     return named.get(setting, setting.replace("_", "-"))
 
 

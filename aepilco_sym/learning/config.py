@@ -36,7 +36,7 @@ RENAMED = {"kernel": "backend", "compiled": "c_objective"}
 #: Settings added, or whose default changed, after run folders were written without them: what
 #: a saved config that lacks one meant (from_dict).
 ABSENT = {"noisy_input": False, "stuck_trials": None, "fitc_ramp": False, "start_mixture": 0.0,
-          "start_mixture_when": "solved"}
+          "start_mixture_when": "solved", "feasible_polish": False}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
 
@@ -200,6 +200,11 @@ class LearnerConfig:
     (objective/constraints.py); IPOPT takes the constraints as
     constraints, and minimises J + rho P only to restore an infeasible start
     (learning/constrained.py)."""
+    feasible_polish: bool = True
+    """IPOPT with constraints: a penalty-search point outside the bounds is first carried
+    inside by penalty searches with a growing weight (learning/constrained.py ``polish``)
+    instead of IPOPT's own restoration, which took such points to policies that keep the pole
+    hanging (False: as before 2026-12-21; folders written before read so)."""
 
     def __post_init__(self):
         for name, allowed in (("method", METHODS), ("optimizer", OPTIMIZERS),
@@ -325,6 +330,10 @@ class LearnerConfig:
         if self.budget_ramp is None or trial >= self.budget_ramp:
             return self.max_iter
         return max(1, math.ceil(self.max_iter * trial / self.budget_ramp))
+
+    def ipopt_settings(self) -> dict:
+        """optimize_policy's IPOPT keywords from this config (``feasible_polish``)."""
+        return {"feasible_polish": self.feasible_polish}
 
     def stall(self) -> tuple[int, float] | None:
         """The search's progress rule for optimize_policy, or None."""

@@ -15,8 +15,14 @@ its own.
 Start: the penalty search's point. From the previous policy (warm start) the penalty search
 runs first, BFGS (bfgs-wp) on J + rho P with the search's budget (rho: the objective's penalty
 weight, or RESTORE_RHO); it ends at a low J a few millimetres inside or outside the bounds,
-and IPOPT then enforces them exactly from there. When that point is infeasible, it is the
-feasibility-restoring start (``restored``). IPOPT alone was measured to do worse on both
+and IPOPT then enforces them exactly from there. When that point is outside (``restored``),
+the polish (``feasible_polish``, on by default) first carries it inside: up to POLISH_ROUNDS
+more penalty searches from it, each with 10x the last rho and aiming POLISH_SHIFT half-widths
+inside the bounds, until its margins all reach IPOPT's bound LBG. Without it IPOPT's own
+restoration took points 2-8 % of a half-width outside, at J 28-31 of 40, to policies that
+keep the pole hanging (J 40, where the saturating cost is flat and IPOPT never left), in
+three replayed trials of the cart-pole benchmark at |x| <= 0.35 m; the polished points were
+inside at J 27-32 (bench/results/constraints-0.35-polish/). IPOPT alone was measured to do worse on both
 counts (README, "Safe policy search"): from a feasible warm start it left the feasible region
 at once and ended, feasible again, at a higher J than the penalty search's; and the two
 restorations tried first (descent on the violation alone, or on the merit ended at its first
@@ -53,6 +59,10 @@ LBG = 1e-3
 #: weight of the violation in the restoration's merit where the objective has none
 #: (the BFGS searches' default rho)
 RESTORE_RHO = 100.0
+#: the polish of a penalty point outside the bounds: at most POLISH_ROUNDS penalty searches
+#: of POLISH_SEARCHES line searches, rho x10 each, aiming POLISH_SHIFT half-widths inside
+#: (a quadratic penalty's optimum sits outside by O(1/rho); the shift puts it inside)
+POLISH_ROUNDS, POLISH_SEARCHES, POLISH_SHIFT = 3, 50, 1e-2
 #: IPOPT's theta_max_fact: the largest constraint violation its filter accepts, relative
 #: to max(1, the start's)
 THETA_MAX_FACT = 0.1
@@ -257,25 +267,50 @@ class ConstrainedResult:
     n_value: int  # forward passes (f and g together)
     n_deriv: int  # derivative passes (grad f and dg/dtheta together)
     n_failed: int  # of those, answers with a non-finite value (told to IPOPT as FAILED_F)
-    restored: bool  # whether IPOPT's start (the penalty search's point) was infeasible
-    n_restore: int  # evaluations the penalty search made
+    restored: bool  # whether the penalty search's point was infeasible (then polished)
+    n_restore: int  # evaluations the penalty search and the polish made
     J0: float  # J at theta0 (without penalty)
+
+
+def _rho(objective) -> float:
+    return objective.penalty if objective.penalty > 0 else RESTORE_RHO
+
+
+def _penalty_search(objective, x0: np.ndarray, budget: int, rho: float,
+                    shift: float = 0.0) -> tuple[np.ndarray, int]:
+    """(best point, evaluations) of bfgs-wp on J + rho P_shift from x0."""
+    tr = BestTracker(lambda x: objective.merit(x, rho, shift)[:2], warn=True)
+    bfgs_wolfe(tr, x0, budget, PRESETS["bfgs-wp"])
+    return (x0 if tr.best_x is None else tr.best_x), len(tr.history)
 
 
 def penalty_start(objective, theta0: np.ndarray, budget: int) -> tuple[np.ndarray, int]:
     """(start, evaluations): the best point of the penalty search from theta0, ``budget`` line
     searches (module docstring)."""
-    rho = objective.penalty if objective.penalty > 0 else RESTORE_RHO
-    tr = BestTracker(lambda x: objective.merit(x, rho)[:2], warn=True)
-    bfgs_wolfe(tr, theta0, budget, PRESETS["bfgs-wp"])
-    return (theta0 if tr.best_x is None else tr.best_x), len(tr.history)
+    return _penalty_search(objective, theta0, budget, _rho(objective))
+
+
+def polish(objective, x: np.ndarray, ev: Evaluations) -> tuple[np.ndarray, int]:
+    """(point, evaluations): x carried inside the bounds by penalty searches with rho x10 per
+    round aiming POLISH_SHIFT inside (module docstring), ending at the first point whose rows
+    are all >= LBG, else after POLISH_ROUNDS with the last one."""
+    rho, n = _rho(objective), 0
+    for _ in range(POLISH_ROUNDS):
+        if np.min(ev.values(x)[1]) >= LBG:
+            break
+        rho *= 10
+        x, k = _penalty_search(objective, x, POLISH_SEARCHES, rho, POLISH_SHIFT)
+        n += k
+    return x, n
 
 
 def ipopt_constrained(objective, theta0: np.ndarray, max_iter: int, extra: dict | None = None,
-                      callback: Callable | None = None) -> ConstrainedResult:
+                      callback: Callable | None = None,
+                      feasible_polish: bool = True) -> ConstrainedResult:
     """IPOPT on the constrained NLP from theta0 (module docstring); ``max_iter`` IPOPT
-    iterations (and line searches of a restoration); ``extra`` IPOPT/nlpsol options;
-    ``callback(n_eval, J, best_J)`` per iterate."""
+    iterations (and line searches of the penalty search); ``extra`` IPOPT/nlpsol options;
+    ``callback(n_eval, J, best_J)`` per iterate; ``feasible_polish``: polish a start outside
+    the bounds (``polish``) before IPOPT."""
     n, m = objective.n_params, objective.n_constraint_rows
     ev = Evaluations(objective)
     best = FeasibleBest()
@@ -285,6 +320,10 @@ def ipopt_constrained(objective, theta0: np.ndarray, max_iter: int, extra: dict 
     Js, gs = ev.values(start)
     best.record(start, Js, gs)
     restored = bool(np.min(gs) < 0)
+    if feasible_polish and np.min(gs) < LBG:
+        start, n_polish = polish(objective, start, ev)
+        best.record(start, *ev.values(start))
+        n_restore += n_polish
 
     stall = Stall()
 

@@ -57,8 +57,8 @@ class OptimResult:
 
 def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int = 150,
                     stall: tuple[int, float] | None = None,
-                    callback: Callable | None = None, ipopt_options: dict | None = None
-                    ) -> OptimResult:
+                    callback: Callable | None = None, ipopt_options: dict | None = None,
+                    feasible_polish: bool = True) -> OptimResult:
     """Minimise ``objective`` (an objective.Objective or codegen.CompiledObjective) from theta0.
 
     ``max_iter`` is the budget in line searches (the reference package's unit: 150).
@@ -67,7 +67,8 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
     evaluations per line search.
     'ipopt': IPOPT with a limited-memory Hessian on the same graph, ``max_iter`` iterations;
     with constraints the penalty search first (``max_iter`` line searches), then IPOPT on the
-    constrained NLP from its point (learning/constrained.py).
+    constrained NLP from its point (learning/constrained.py), which when outside the bounds
+    is first polished inside (``feasible_polish``).
     ``stall = (window, rel_tol)`` (the BFGS searches only) ends the search earlier, once ``window``
     line searches lowered J by less than ``rel_tol`` relative (``Stall``); ``max_iter`` is
     then the cap. ``callback(n_eval, J, best_J)``.
@@ -86,7 +87,8 @@ def optimize_policy(objective, theta0, *, method: str = "bfgs-wp", max_iter: int
                          f"parameters (J = {tr.history[0]})")
     constrained = getattr(objective, "constraints", None) is not None
     if method == "ipopt" and constrained:
-        r = ipopt_constrained(objective, theta0, int(max_iter), ipopt_options, callback)
+        r = ipopt_constrained(objective, theta0, int(max_iter), ipopt_options, callback,
+                              feasible_polish)
         res = OptimResult(theta=r.best.x, J=r.best.J, history=r.best.history,
                           status=r.status, success=r.success, n_iter=r.n_iter,
                           n_eval=r.n_value + r.n_deriv + r.n_restore, J0=r.J0,

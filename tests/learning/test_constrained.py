@@ -12,7 +12,15 @@ import pytest
 
 import aepilco_sym as ae
 from aepilco_sym.learning import optimize_policy
-from aepilco_sym.learning.constrained import Evaluations, FeasibleBest, Stall, ipopt_constrained
+from aepilco_sym.learning.constrained import (
+    LBG,
+    Evaluations,
+    FeasibleBest,
+    Stall,
+    ipopt_constrained,
+    penalty_start,
+    polish,
+)
 from aepilco_sym.objective.constraints import risk_z
 from aepilco_sym.problems import CARTPOLE
 
@@ -55,6 +63,27 @@ def test_ipopt_keeps_the_bounds_the_unconstrained_optimum_breaks(instance):
     assert res.J < H - 1.0
     again = optimize_policy(cons, res.theta, method="ipopt", max_iter=5)  # a feasible start
     assert again.feasible and again.J <= res.J  # is never lost
+
+
+def test_a_penalty_point_outside_the_bounds_is_polished_inside_near_its_j(instance):
+    """The polish carries the penalty search's point, a few per cent of the half-width
+    outside, inside the bounds at about its J; IPOPT's own restoration from there (polish
+    off) ends higher: on the benchmark's stuck trials it went to the hanging pole, J = H."""
+    _, cons, free = instance
+    ev = Evaluations(cons)
+    x, _ = penalty_start(cons, free.theta, 10)
+    J, g = ev.values(x)
+    assert -0.2 < np.min(g) < 0  # just outside
+    y, n = polish(cons, x, ev)
+    Jy, gy = ev.values(y)
+    assert n > 0 and np.min(gy) >= LBG
+    assert Jy < J + 0.5 and Jy < H - 1.0
+    assert polish(cons, y, ev)[1] == 0  # a point inside is left as it is
+    on = ipopt_constrained(cons, free.theta, 10)
+    off = ipopt_constrained(cons, free.theta, 10, feasible_polish=False)
+    assert on.restored and off.restored  # both started from that point outside
+    assert on.best.feasible and on.best.J <= Jy
+    assert on.best.J < off.best.J
 
 
 def test_the_penalty_search_beside_it_lowers_the_violation(instance):
