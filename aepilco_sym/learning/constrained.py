@@ -13,23 +13,23 @@ a casadi.Callback whose Jacobian is another Callback, so CasADi builds no deriva
 its own.
 
 Start: the penalty search's point. From the previous policy (warm start) the penalty search
-runs first, BFGS (bfgs-wp) on J + rho P with the search's budget (rho: the objective's penalty
-weight, or RESTORE_RHO); it ends at a low J a few millimetres inside or outside the bounds,
-and IPOPT then enforces them exactly from there. When that point is outside (``restored``),
-the polish (``feasible_polish``, on by default) first carries it inside: up to POLISH_ROUNDS
-more penalty searches from it, each with 10x the last rho and aiming POLISH_SHIFT half-widths
-inside the bounds, until its margins all reach IPOPT's bound LBG. Without it IPOPT's own
-restoration took points 2-8 % of a half-width outside, at J 28-31 of 40, to policies that
-keep the pole hanging (J 40, where the saturating cost is flat and IPOPT never left), in
-three replayed trials of the cart-pole benchmark at |x| <= 0.35 m; the polished points were
-inside at J 27-32 (bench/results/constraints-0.35-polish/). IPOPT alone was measured to do worse on both
-counts (README, "Safe policy search"): from a feasible warm start it left the feasible region
-at once and ended, feasible again, at a higher J than the penalty search's; and the two
-restorations tried first (descent on the violation alone, or on the merit ended at its first
-point inside the bounds) led in the first trials to policies that keep the pole hanging,
-where the saturating cost is flat and IPOPT never left. IPOPT's filter is kept near the
-feasible region (theta_max_fact THETA_MAX_FACT: trial points violating the bounds by more
-than that, in half-widths summed over rows, are rejected).
+runs first, BFGS (bfgs-wp) on J + rho P with the search's budget (rho: the objective's
+penalty weight, or RESTORE_RHO); it ends at a low J a few millimetres inside or outside the
+bounds, and IPOPT then enforces them exactly from there. When that point is outside
+(``restored``), the polish (``feasible_polish``, on by default) first carries it inside: up
+to POLISH_ROUNDS more penalty searches from it, each with 10x the last rho and aiming
+POLISH_SHIFT half-widths inside the bounds, until its margins all reach IPOPT's bound LBG.
+Without it IPOPT's own restoration took points 2-8 % of a half-width outside, at J 28-31 of
+40, to policies that keep the pole hanging (J 40, where the saturating cost is flat and
+IPOPT never left), in three replayed trials of the cart-pole benchmark at |x| <= 0.35 m; the
+polished points were inside at J 27-32 (bench/results/constraints-0.35-polish/). IPOPT alone
+was measured to do worse on both counts (README, "Safe policy search"): from a feasible warm
+start it left the feasible region at once and ended, feasible again, at a higher J than the
+penalty search's; and the two restorations tried first (descent on the violation alone, or
+on the merit ended at its first point inside the bounds) led in the first trials to policies
+that keep the pole hanging, where the saturating cost is flat and IPOPT never left. IPOPT's
+filter is kept near the feasible region (theta_max_fact THETA_MAX_FACT: trial points
+violating the bounds by more than that, in half-widths summed over rows, are rejected).
 
 IPOPT runs at most ``max_iter`` iterations inside a box of +-TRUST around its start, and
 stops earlier (User_Requested_Stop) once the lowest J of its own feasible iterates has
