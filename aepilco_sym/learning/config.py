@@ -201,10 +201,8 @@ class LearnerConfig:
     constraints, and minimises J + rho P only to restore an infeasible start
     (learning/constrained.py)."""
     feasible_polish: bool = True
-    """IPOPT with constraints: a penalty-search point outside the bounds is first carried
-    inside by penalty searches with a growing weight (learning/constrained.py ``polish``)
-    instead of IPOPT's own restoration, which took such points to policies that keep the pole
-    hanging (False: as before 2026-12-21; folders written before read so)."""
+    """IPOPT: carry a penalty point outside the bounds inside before IPOPT (constrained.polish),
+    not by IPOPT's restoration (False: as before 2026-12-21; older folders read so)."""
 
     def __post_init__(self):
         for name, allowed in (("method", METHODS), ("optimizer", OPTIMIZERS),
@@ -330,10 +328,6 @@ class LearnerConfig:
         if self.budget_ramp is None or trial >= self.budget_ramp:
             return self.max_iter
         return max(1, math.ceil(self.max_iter * trial / self.budget_ramp))
-
-    def ipopt_settings(self) -> dict:
-        """optimize_policy's IPOPT keywords from this config (``feasible_polish``)."""
-        return {"feasible_polish": self.feasible_polish}
 
     def stall(self) -> tuple[int, float] | None:
         """The search's progress rule for optimize_policy, or None."""

@@ -116,7 +116,7 @@ def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, 
     result's J0 stays the warm start's; evaluations and iterations are those of both
     searches."""
     kw = {"method": config.optimizer, "max_iter": config.search_budget(k),
-          "stall": config.stall(), "callback": cb, **config.ipopt_settings()}
+          "stall": config.stall(), "callback": cb, "feasible_polish": config.feasible_polish}
     res = optimize_policy(obj, theta0, **kw)
     ipopt = config.optimizer == "ipopt"
     flat = config.fresh_start and not ipopt and not res.J < res.J0 - NO_PROGRESS * abs(res.J0)

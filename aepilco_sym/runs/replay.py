@@ -43,7 +43,7 @@ class TrialReplay:
         status says so) replays the first search only."""
         cfg = self.config
         kw = {"method": cfg.optimizer, "max_iter": cfg.search_budget(self.record.trial),
-              "stall": cfg.stall(), **cfg.ipopt_settings()}
+              "stall": cfg.stall(), "feasible_polish": cfg.feasible_polish}
         return optimize_policy(self.objective, self.start, **(kw | changes))
 
 
