@@ -59,6 +59,8 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 
 from aepilco_sym.learning import LearnerConfig, trials_to_success  # noqa: E402
 from aepilco_sym.learning.loop import STUCK_WORDS  # noqa: E402
+from aepilco_sym.learning.records import band_exits  # noqa: E402
+from aepilco_sym.objective.constraints import risk_z  # noqa: E402
 from aepilco_sym.problems import CARTPOLE  # noqa: E402
 from aepilco_sym.runs import folder, runner  # noqa: E402
 from aepilco_sym.runs.branch import branch_run  # noqa: E402
@@ -158,19 +160,43 @@ def row(recs) -> tuple[str, str]:
     return cells, line
 
 
+def band_counts(out: Path, recs, cfg) -> tuple[int, int] | None:
+    """(steps off the predicted band, controlled steps) of a run: from its records, or for a
+    folder written before the records had them, from its .npz; None without either."""
+    ctrl = [r for r in recs if r.trial > 0]
+    if ctrl and any(r.real_band_exits is None for r in ctrl):
+        try:
+            ctrl = [r for r in folder.load_trials(out) if r.trial > 0]
+        except folder.RunFolderError:
+            return None
+        cs, z = cfg.constraint_set(CARTPOLE), risk_z(cfg.risk)
+        exits = [band_exits(cs, CARTPOLE, r.rollouts[0], r.pred_con_mean, r.pred_con_std, z)
+                 for r in ctrl]
+    else:
+        exits = [r.real_band_exits for r in ctrl]
+    return int(sum(np.sum(e) for e in exits)), CARTPOLE.horizon * len(ctrl)
+
+
 def cmd_report(a) -> None:
     runs = sorted(p for p in a.out.glob("*-seed*") if (p / folder.TRIALS).exists())
     if not runs:
         print(f"no runs in {a.out}")
         return
     print("| run | trials to success | searches keeping every predicted bound | real steps "
-          "outside (controlled trials) | largest excursion (m) | s per search |")
-    print("|---|---|---|---|---|---|")
+          "outside (controlled trials) | largest excursion (m) | s per search | real steps "
+          "off the predicted band (nominal: the risk) |")
+    print("|---|---|---|---|---|---|---|")
     by_method: dict[str, list] = {}
+    bands: dict[str, list] = {}
     for out in runs:
         recs = folder.load_trials(out, arrays=False)
         cfg = folder.read_run(out).config
-        print(f"| {out.name} " + row(recs)[0])
+        band = band_counts(out, recs, cfg)
+        if band is not None:
+            bands.setdefault(cfg.optimizer, []).append(band)
+        print(f"| {out.name} " + row(recs)[0]
+              + (" n/a (no .npz) |" if band is None or not band[1]
+                 else f" {100 * band[0] / band[1]:.1f}% ({cfg.risk * 100:g}%) |"))
         if any(r.trial > 0 for r in recs):  # the summary counts runs with a controlled trial
             by_method.setdefault(cfg.optimizer, []).append(recs)
     print()
@@ -188,7 +214,11 @@ def cmd_report(a) -> None:
               + (f" (median trials to success {np.median(solved):g})" if solved else "")
               + f"; every search feasible in {kept}; no real violation in any controlled "
               f"trial: {clean} seeds; none from the first success on: {clean_after} of "
-              f"{len(solved)} solved; {t:.1f} s per policy search")
+              f"{len(solved)} solved; {t:.1f} s per policy search"
+              + ("; real steps off the predicted band: {:.1f}%".format(
+                  100 * sum(b[0] for b in bands[method]) / max(1, sum(b[1] for b in
+                                                                   bands[method])))
+                 if bands.get(method) else ""))
 
 
 def cmd_timing(a) -> None:

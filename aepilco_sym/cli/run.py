@@ -257,12 +257,15 @@ def _summary_line(rec: TrialRecord) -> str:
 
 
 def _constraint_text(rec: TrialRecord) -> str:
-    """' | margin M, outside K' of a constrained trial: the smallest predicted margin and the
-    real steps outside the bounds; '' otherwise."""
+    """' | margin M, outside K, off band B' of a constrained trial: the smallest predicted
+    margin, the real steps outside the bounds and those outside the predicted band (the
+    model's calibration, records.band_exits); '' otherwise."""
     if rec.real_violations is None:
         return ""
     margin = "" if rec.pred_margin is None else f"margin {np.min(rec.pred_margin):+.3f}, "
-    return f" | {margin}outside {int(np.sum(rec.real_violations))}"
+    band = "" if rec.real_band_exits is None else \
+        f", off band {int(np.sum(rec.real_band_exits))}"
+    return f" | {margin}outside {int(np.sum(rec.real_violations))}{band}"
 
 
 def final_summary(records: list[TrialRecord], dt: float) -> str:

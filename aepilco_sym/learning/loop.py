@@ -32,6 +32,7 @@ import numpy as np
 
 from ..codegen.compiled import CompiledObjective
 from ..gp.model import fit_gp
+from ..objective.constraints import risk_z
 from ..objective.numeric import make_objective
 from ..objective.start_mixture import NO_CONSTRAINTS
 from ..plant import Collect, Rollout, random_policy, simulator
@@ -40,7 +41,7 @@ from ..problems.base import Problem
 from .auto_alpha import auto_alpha
 from .config import LearnerConfig
 from .optimizer import optimize_policy
-from .records import TrialRecord, rollout_violations
+from .records import TrialRecord, band_exits, rollout_violations
 
 log = logging.getLogger(__name__)
 #: what a trial's status says when the stuck rule searched again (bench_constraints prefix
@@ -149,12 +150,17 @@ def _constraint_fields(parts: dict, res) -> dict:
             "opt_feasible": res.feasible, "opt_restored": res.restored}
 
 
-def _violation_fields(cons, problem: Problem, rolls) -> dict:
-    """The record's real-violation fields (none without constraints)."""
+def _violation_fields(cons, problem: Problem, rolls, parts=None, risk=None) -> dict:
+    """The record's real-violation fields (none without constraints), and with a prediction
+    (a breakdown's con_mu, con_sd and the per-step risk) its one rollout's band exits."""
     if cons is None:
         return {}
     count, worst = rollout_violations(cons, problem, rolls)
-    return {"real_violations": count, "real_violation_max": worst}
+    out = {"real_violations": count, "real_violation_max": worst}
+    if parts is not None:
+        out["real_band_exits"] = band_exits(cons, problem, rolls[0], parts["con_mu"],
+                                            parts["con_sd"], risk_z(risk))
+    return out
 
 
 def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord] = (),
@@ -258,7 +264,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                           J_cost=parts["cost"], J_explore=parts["explore"],
                           pred_info=parts["info"], start_mixture=mix,
                           **_constraint_fields(parts, res),
-                          **_violation_fields(cons, p, [roll]))
+                          **_violation_fields(cons, p, [roll], parts, config.risk))
         rollouts.append(roll)
         history.append(rec)
         log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)

@@ -58,6 +58,8 @@ class TrialRecord:
     # with the true state outside the bounds (all rollouts of the trial summed)
     real_violation_max: np.ndarray | None = None  # (ncon,) the largest distance outside, 0 if
     # none, in the constrained quantity's units
+    real_band_exits: np.ndarray | None = None  # (ncon,) steps t = 1..H whose true s_t left
+    # the predicted band mean_t +- z std_t (band_exits): about risk H if the model is calibrated
 
     def summary(self) -> dict:
         """JSON-friendly scalars and the (H,) vectors (no rollouts, GP or policy): one line of
@@ -87,6 +89,16 @@ def rollout_violations(constraints, problem, rollouts) -> tuple[np.ndarray, np.n
     v = np.concatenate([constraints.violations(problem.augment(r.x_true[1:]))
                         for r in rollouts])  # (steps, ncon)
     return (v > 0).sum(axis=0).astype(np.int64), v.max(axis=0)
+
+
+def band_exits(constraints, problem, rollout, mean: np.ndarray, std: np.ndarray,
+               z: float) -> np.ndarray:
+    """The chance constraint's calibration check: the steps t = 1..H at which the true s_t of
+    ``rollout`` lies outside the predicted band mean_t +- z std_t (mean, std (ncon, H) as in
+    pred_con_mean / pred_con_std), (ncon,). Were the moment-matched Gaussian right, each step
+    would leave it with probability risk (objective/constraints.py: z = Phi^-1(1 - risk/2))."""
+    s = constraints.values(problem.augment(rollout.x_true[1:]))  # (H, ncon)
+    return (np.abs(s - mean.T) > z * std.T).sum(axis=0).astype(np.int64)
 
 
 def trials_to_success(records: Sequence[TrialRecord]) -> tuple[int | None, bool]:

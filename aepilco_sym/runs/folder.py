@@ -287,7 +287,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
 
 #: a constrained run's per-trial arrays (learning/records.py), absent in other folders
 CONSTRAINT_ARRAYS = ("pred_margin", "pred_con_mean", "pred_con_std", "real_violations",
-                     "real_violation_max")
+                     "real_violation_max", "real_band_exits")
 #: its scalars, kept in trials.jsonl only
 CONSTRAINT_SCALARS = ("penalty", "opt_feasible", "opt_restored")
 
@@ -335,8 +335,9 @@ def load_trials(out: Path, arrays: bool = True) -> list[TrialRecord]:
                    ("pred_cost", "pred_cost_std", "real_cost", "final_state", "pred_logdet",
                     "pred_info", *CONSTRAINT_ARRAYS)}
             rolls = []
-        if arr.get("real_violations") is not None:
-            arr["real_violations"] = arr["real_violations"].astype(np.int64)
+        for name in ("real_violations", "real_band_exits"):  # counts
+            if arr.get(name) is not None:
+                arr[name] = arr[name].astype(np.int64)
         recs.append(TrialRecord(**fields, pred_cost=arr["pred_cost"],
                                 pred_cost_std=arr["pred_cost_std"], real_cost=arr["real_cost"],
                                 final_state=arr["final_state"], rollouts=rolls,

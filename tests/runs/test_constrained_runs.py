@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from aepilco_sym.learning import LearnerConfig, learn
-from aepilco_sym.learning.records import rollout_violations
+from aepilco_sym.learning.records import band_exits, rollout_violations
+from aepilco_sym.plant import Rollout
 from aepilco_sym.problems import CARTPOLE
 from aepilco_sym.runs import folder, runner
 from aepilco_sym.runs.replay import replay_trial
@@ -71,6 +72,18 @@ def test_the_systems_own_constraints_apply_unless_the_run_gives_its_own():
         dataclasses.replace(CARTPOLE, constraints=(("v", 0, 1),))
 
 
+def test_band_exits_count_the_steps_outside_the_predicted_band():
+    cs = CARTPOLE.constraint_set((("x", -1.0, 1.0), ("xd", -5.0, 5.0)))
+    x = np.zeros((5, 4))
+    x[1:, 0] = [0.0, 0.25, -0.31, 0.9]  # x_1..x_4 against a band 0 +- 2 * 0.15 = 0.3
+    x[1:, 1] = [1.0, 1.0, 1.0, 1.0]  # xd exactly on its band's mean: never outside
+    roll = Rollout(x, x, np.zeros((4, 1)), np.zeros(5))
+    mean = np.array([[0.0] * 4, [1.0] * 4])
+    std = np.full((2, 4), 0.15)
+    assert band_exits(cs, CARTPOLE, roll, mean, std, 2.0).tolist() == [2, 0]
+    assert band_exits(cs, CARTPOLE, roll, mean, std, 1.0).tolist() == [3, 0]  # 0.25 > 0.15
+
+
 @pytest.mark.parametrize("optimizer", ["ipopt", "bfgs-wp"])
 def test_a_short_constrained_run_records_margins_and_violations(tmp_path, optimizer):
     out = tmp_path / optimizer
@@ -86,8 +99,11 @@ def test_a_short_constrained_run_records_margins_and_violations(tmp_path, optimi
         assert r.real_violation_max[0] == pytest.approx(max(0.0, np.abs(x).max() - 0.2))
         assert worst[0] == r.real_violation_max[0]
         if r.trial == 0:
-            assert r.pred_margin is None
+            assert r.pred_margin is None and r.real_band_exits is None
             continue
+        # the calibration count: steps whose true x left the predicted mean +- z std
+        off = np.abs(x - r.pred_con_mean[0]) > 1.959964 * r.pred_con_std[0]
+        assert r.real_band_exits.tolist() == [int(np.sum(off))]
         assert r.pred_margin.shape == r.pred_con_mean.shape == r.pred_con_std.shape == (1, H)
         assert np.all(np.isfinite(r.pred_margin)) and np.all(r.pred_con_std > 0)
         # the margin is the nearer bound's, less z std (smoothed by at most 1 % of 0.2)
@@ -103,6 +119,7 @@ def test_a_short_constrained_run_records_margins_and_violations(tmp_path, optimi
                 x, y = getattr(a, name), getattr(b, name)
                 assert (x is None and y is None) or np.array_equal(x, y), name
             assert a.real_violations.dtype.kind == "i"
+            assert a.trial == 0 or a.real_band_exits.dtype.kind == "i"
             for name in folder.CONSTRAINT_SCALARS:
                 assert getattr(a, name) == getattr(b, name), name
     assert folder.read_run(out).config == cfg
