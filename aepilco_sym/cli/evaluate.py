@@ -34,6 +34,8 @@ def cmd_eval(a, ap) -> int:
     except (ValueError, RunFolderError) as exc:
         ap.error(str(exc))
     print(f"{a.run_dir}: the policy of trial {ev.trial} succeeds from {int(ev.success.sum())} "
-          f"of {ev.n_starts} start states ({100 * ev.success_rate:.0f}%); "
+          f"of {ev.n_starts} start states ({100 * ev.success_rate:.0f}%)"
+          + ("" if ev.outside is None else
+             f" and leaves the constraints from {ev.n_outside} of them") + "; "
           f"{a.run_dir / 'eval.json'}" + ("" if a.no_plots else f", {a.run_dir / 'eval.png'}"))
     return 0

@@ -10,6 +10,7 @@ import json
 import numpy as np
 import pytest
 
+from aepilco_sym import cli
 from aepilco_sym.learning import LearnerConfig, learn
 from aepilco_sym.learning.records import band_exits, rollout_violations
 from aepilco_sym.plant import Rollout
@@ -85,7 +86,7 @@ def test_band_exits_count_the_steps_outside_the_predicted_band():
 
 
 @pytest.mark.parametrize("optimizer", ["ipopt", "bfgs-wp"])
-def test_a_short_constrained_run_records_margins_and_violations(tmp_path, optimizer):
+def test_a_short_constrained_run_records_margins_and_violations(tmp_path, optimizer, capsys):
     out = tmp_path / optimizer
     cfg = LearnerConfig(trials=2, constraints=TRACK, risk=0.05, optimizer=optimizer, **FAST)
     recs = runner.run_to_folder(CARTPOLE, cfg, out)
@@ -123,6 +124,10 @@ def test_a_short_constrained_run_records_margins_and_violations(tmp_path, optimi
             for name in folder.CONSTRAINT_SCALARS:
                 assert getattr(a, name) == getattr(b, name), name
     assert folder.read_run(out).config == cfg
+    assert cli.main(["eval", str(out), "--starts", "3", "--no-plots"]) == 0
+    assert "and leaves the constraints from" in capsys.readouterr().out
+    ev = json.loads((out / "eval.json").read_text())
+    assert 0 <= ev["n_outside"] <= 3 and ev["steps_outside"] >= ev["n_outside"]
     rp = replay_trial(out, 2)  # the trial's constrained search, rebuilt from the folder
     assert rp.objective.constraints == cs and rp.objective.penalty == cfg.penalty_weight
     np.testing.assert_allclose(rp.objective.breakdown(recs[2].theta)["margin"],

@@ -10,6 +10,7 @@ import pytest
 
 from aepilco_sym import cli
 from aepilco_sym.learning import LearnerConfig, SuccessRule
+from aepilco_sym.plant import simulator
 from aepilco_sym.policy import LinearPolicy
 from aepilco_sym.problems import CARTPOLE
 from aepilco_sym.runs import folder, runner
@@ -33,6 +34,29 @@ def test_each_rollout_is_judged_by_the_rule_and_seeds_repeat():
     other = evaluate_policy(CARTPOLE, pol, theta, mid, n_starts=6, seed=2)
     assert not np.array_equal(other.real_cost, ev.real_cost)
     assert ev.real_cost.shape == (6, CARTPOLE.horizon)
+
+
+def test_a_constrained_evaluation_counts_each_start_state_s_steps_outside():
+    pol = LinearPolicy.for_problem(CARTPOLE)
+    theta = np.zeros(pol.n_params)  # u = 0: the cart keeps its start velocity, roughly
+    rule = SuccessRule(1.01, 5)
+    plain = evaluate_policy(CARTPOLE, pol, theta, rule, n_starts=6, seed=3)
+    track = CARTPOLE.constraint_set((("x", -0.15, 0.15),))
+    ev = evaluate_policy(CARTPOLE, pol, theta, rule, n_starts=6, seed=3, constraints=track)
+    assert plain.outside is None and plain.n_outside is None and "n_outside" not in \
+        plain.summary()
+    assert np.array_equal(ev.real_cost, plain.real_cost)  # counting changes no rollout
+    # the same rollouts again, from the documented random stream, counted here
+    rng = np.random.default_rng([3, 1_000_003])
+    sim = simulator(CARTPOLE)
+    xs = [sim(lambda x, t: np.zeros(1), CARTPOLE.horizon, rng).x_true[1:, 0] for _ in range(6)]
+    want = [int(np.sum(np.abs(x) > 0.15)) for x in xs]
+    assert ev.outside.tolist() == want and 0 < ev.n_outside < 6  # some starts leave, not all
+    assert ev.summary()["n_outside"] == ev.n_outside and \
+        ev.summary()["steps_outside"] == sum(want)
+    wide = CARTPOLE.constraint_set((("x", -100.0, 100.0),))
+    assert evaluate_policy(CARTPOLE, pol, theta, rule, n_starts=6, seed=3,
+                           constraints=wide).n_outside == 0
 
 
 def test_a_finished_run_evaluates_its_final_policy(tmp_path, capsys):
