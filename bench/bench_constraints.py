@@ -5,7 +5,7 @@ Usage:
     python bench/bench_constraints.py run [--limit 0.3] [--risk 0.05] [--seeds 0 1 ...]
         [--methods ipopt bfgs-wp] [--trials 10] [--random-rollouts 1]
         [--stop-after-success 2] [--stuck-trials 3] [--stuck-explore F] [--no-noisy-input]
-        [--no-polish] [--minutes 60]
+        [--no-polish] [--minutes 60] [--eval-starts 100]
         [--out bench/results/constraints] [--no-commit]
     python bench/bench_constraints.py report [--out bench/results/constraints]
     python bench/bench_constraints.py prefix --from DIR --out DIR2 [--stuck-trials 0]
@@ -15,14 +15,19 @@ Usage:
 ``run``: for each seed in turn, each method in turn (one learning run at a time, one BLAS
 thread and one GP-block thread, so seeds stay paired if the budget ends the grid):
 ``aepilco run cartpole --constraint x:-L:L --risk EPS --optimizer METHOD --seed S`` into
-OUT/METHOD-seedS, then git-commits that run's config.json and trials.jsonl (the .npz files stay
-on the machine, .gitignore). A finished run is skipped, an unfinished one resumes. No new run
+OUT/METHOD-seedS, runs the finished run's final policy from --eval-starts start states
+(``aepilco eval``: eval.json), then git-commits that run's config.json, trials.jsonl and
+eval.json (the .npz files stay on the machine, .gitignore). A finished run is skipped, an unfinished one resumes. No new run
 starts once ``--minutes`` of wall time have passed.
 
 ``report``: per run and per method, from trials.jsonl alone: trials to success, whether every
 policy search ended at a point keeping every predicted bound, the real steps outside the
-track in controlled trials (and in how many trials), the largest excursion, and the mean
-seconds per policy search (graph building included, as in the records' t_opt).
+track in controlled trials (and in how many trials), the largest excursion, the mean
+seconds per policy search (graph building included, as in the records' t_opt), the share of
+real steps outside the predicted band mean +- z std (the model's calibration; nominal: the
+risk; from the .npz for folders recorded before 2026-12-21), and from eval.json (``aepilco
+eval RUN``) the start states out of 100 from which the final policy solves the task and from
+which it leaves the track.
 
 ``prefix``: the other half of a paired comparison of the stuck rule: each run of DIR as a
 new run in DIR2 with ``--stuck-trials`` K (default 0, off) and ``--stuck-explore`` F (default
@@ -44,6 +49,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import subprocess
 import sys
@@ -66,7 +72,7 @@ from aepilco_sym.runs import folder, runner  # noqa: E402
 from aepilco_sym.runs.branch import branch_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-KEPT = ("config.json", "trials.jsonl")
+KEPT = ("config.json", "trials.jsonl", "eval.json")
 
 
 def config(method: str, seed: int, a) -> LearnerConfig:
@@ -111,7 +117,8 @@ def cmd_run(a) -> None:
                 continue
             t = time.perf_counter()
             try:
-                recs = runner.run_to_folder(CARTPOLE, cfg, out, plots=False)
+                recs = runner.run_to_folder(CARTPOLE, cfg, out, plots=False,
+                                            eval_starts=a.eval_starts)
             except folder.RunFolderError as e:
                 print(f"skipped: {e}", flush=True)
                 continue
@@ -177,6 +184,16 @@ def band_counts(out: Path, recs, cfg) -> tuple[int, int] | None:
     return int(sum(np.sum(e) for e in exits)), CARTPOLE.horizon * len(ctrl)
 
 
+def eval_cell(out: Path) -> str:
+    """'S, L of N' from the run's eval.json (aepilco eval): starts solved, starts that left
+    the constraints; 'not evaluated' without one."""
+    path = out / "eval.json"
+    if not path.exists():
+        return "not evaluated"
+    ev = json.loads(path.read_text())
+    return f"{ev['n_success']}, {ev.get('n_outside', '?')} of {ev['n_starts']}"
+
+
 def cmd_report(a) -> None:
     runs = sorted(p for p in a.out.glob("*-seed*") if (p / folder.TRIALS).exists())
     if not runs:
@@ -184,19 +201,27 @@ def cmd_report(a) -> None:
         return
     print("| run | trials to success | searches keeping every predicted bound | real steps "
           "outside (controlled trials) | largest excursion (m) | s per search | real steps "
-          "off the predicted band (nominal: the risk) |")
-    print("|---|---|---|---|---|---|---|")
+          "off the predicted band (nominal: the risk) | final policy from 100 start states: "
+          "solved, left the track |")
+    print("|---|---|---|---|---|---|---|---|")
     by_method: dict[str, list] = {}
     bands: dict[str, list] = {}
+    evals: dict[str, list] = {}
     for out in runs:
         recs = folder.load_trials(out, arrays=False)
         cfg = folder.read_run(out).config
         band = band_counts(out, recs, cfg)
+        if (out / "eval.json").exists():
+            ev = json.loads((out / "eval.json").read_text())
+            if "n_outside" in ev:
+                evals.setdefault(cfg.optimizer, []).append(100 * ev["n_outside"]
+                                                           / ev["n_starts"])
         if band is not None:
             bands.setdefault(cfg.optimizer, []).append(band)
         print(f"| {out.name} " + row(recs)[0]
               + (" n/a (no .npz) |" if band is None or not band[1]
-                 else f" {100 * band[0] / band[1]:.1f}% ({cfg.risk * 100:g}%) |"))
+                 else f" {100 * band[0] / band[1]:.1f}% ({cfg.risk * 100:g}%) |")
+              + f" {eval_cell(out)} |")
         if any(r.trial > 0 for r in recs):  # the summary counts runs with a controlled trial
             by_method.setdefault(cfg.optimizer, []).append(recs)
     print()
@@ -218,7 +243,10 @@ def cmd_report(a) -> None:
               + ("; real steps off the predicted band: {:.1f}%".format(
                   100 * sum(b[0] for b in bands[method]) / max(1, sum(b[1] for b in
                                                                    bands[method])))
-                 if bands.get(method) else ""))
+                 if bands.get(method) else "")
+              + (f"; final policies leave the track from a median {np.median(evals[method]):g}"
+                 f" of 100 start states ({len(evals[method])} evaluated)"
+                 if evals.get(method) else ""))
 
 
 def cmd_timing(a) -> None:
@@ -275,6 +303,9 @@ def main():
                      help="IPOPT restores a penalty point outside the bounds itself "
                      "(LearnerConfig.feasible_polish off, as before 2026-12-21)")
     run.add_argument("--minutes", type=float, default=60.0)
+    run.add_argument("--eval-starts", type=int, default=100,
+                     help="a finished run's final policy is run from this many start states "
+                          "(aepilco eval: eval.json; 0: not)")
     for p in (run, prefix := sub.add_parser("prefix")):
         p.add_argument("--stuck-explore", type=float, default=None, metavar="F",
                        help="a stuck run explores (information gain, alpha 'auto' at fraction "
