@@ -17,8 +17,8 @@ thread and one GP-block thread, so seeds stay paired if the budget ends the grid
 ``aepilco run cartpole --constraint x:-L:L --risk EPS --optimizer METHOD --seed S`` into
 OUT/METHOD-seedS, runs the finished run's final policy from --eval-starts start states
 (``aepilco eval``: eval.json), then git-commits that run's config.json, trials.jsonl and
-eval.json (the .npz files stay on the machine, .gitignore). A finished run is skipped, an unfinished one resumes. No new run
-starts once ``--minutes`` of wall time have passed.
+eval.json (the .npz files stay on the machine, .gitignore). A finished run is skipped, an
+unfinished one resumes. No new run starts once ``--minutes`` of wall time have passed.
 
 ``report``: per run and per method, from trials.jsonl alone: trials to success, whether every
 policy search ended at a point keeping every predicted bound, the real steps outside the
