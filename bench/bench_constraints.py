@@ -184,13 +184,16 @@ def band_counts(out: Path, recs, cfg) -> tuple[int, int] | None:
     return int(sum(np.sum(e) for e in exits)), CARTPOLE.horizon * len(ctrl)
 
 
-def eval_cell(out: Path) -> str:
-    """'S, L of N' from the run's eval.json (aepilco eval): starts solved, starts that left
-    the constraints; 'not evaluated' without one."""
+def read_eval(out: Path) -> dict | None:
+    """The run's eval.json (aepilco eval), None without one."""
     path = out / "eval.json"
-    if not path.exists():
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def eval_cell(ev: dict | None) -> str:
+    """'S, L of N' from an eval.json: starts solved, starts that left the constraints."""
+    if ev is None:
         return "not evaluated"
-    ev = json.loads(path.read_text())
     return f"{ev['n_success']}, {ev.get('n_outside', '?')} of {ev['n_starts']}"
 
 
@@ -211,17 +214,15 @@ def cmd_report(a) -> None:
         recs = folder.load_trials(out, arrays=False)
         cfg = folder.read_run(out).config
         band = band_counts(out, recs, cfg)
-        if (out / "eval.json").exists():
-            ev = json.loads((out / "eval.json").read_text())
-            if "n_outside" in ev:
-                evals.setdefault(cfg.optimizer, []).append(100 * ev["n_outside"]
-                                                           / ev["n_starts"])
+        ev = read_eval(out)
+        if ev is not None and "n_outside" in ev:
+            evals.setdefault(cfg.optimizer, []).append(100 * ev["n_outside"] / ev["n_starts"])
         if band is not None:
             bands.setdefault(cfg.optimizer, []).append(band)
         print(f"| {out.name} " + row(recs)[0]
               + (" n/a (no .npz) |" if band is None or not band[1]
                  else f" {100 * band[0] / band[1]:.1f}% ({cfg.risk * 100:g}%) |")
-              + f" {eval_cell(out)} |")
+              + f" {eval_cell(ev)} |")
         if any(r.trial > 0 for r in recs):  # the summary counts runs with a controlled trial
             by_method.setdefault(cfg.optimizer, []).append(recs)
     print()
@@ -245,7 +246,7 @@ def cmd_report(a) -> None:
                                                                    bands[method])))
                  if bands.get(method) else "")
               + (f"; final policies leave the track from a median {np.median(evals[method]):g}"
-                 f" of 100 start states ({len(evals[method])} evaluated)"
+                 f"% of their start states ({len(evals[method])} evaluated)"
                  if evals.get(method) else ""))
 
 

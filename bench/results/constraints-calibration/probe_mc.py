@@ -23,13 +23,11 @@ import argparse
 
 import numpy as np
 
-from aepilco_sym.gp.model import fitc_from_hyp, gp_from_hyp
-from aepilco_sym.gp.settings import GPTrainSettings
-from aepilco_sym.learning.loop import data_from_rollouts
 from aepilco_sym.plant import simulator
 from aepilco_sym.policy.make import actions
-from aepilco_sym.runs.folder import load_trials, read_run, trial_npz
+from aepilco_sym.runs.folder import trial_npz
 from aepilco_sym.runs.policy import load_run_policy
+from aepilco_sym.runs.replay import replay_trial
 
 OBS_NOISE = 0.01  # plant.simulator's default, what the learner's rollouts used
 
@@ -55,15 +53,11 @@ def main():
     ap.add_argument("trial", type=int)
     ap.add_argument("--starts", type=int, default=100)
     a = ap.parse_args()
-    saved = read_run(a.run_dir)
-    cfg, p = saved.config, saved.load_problem()
-    (_, lo, hi), = cfg.constraints  # the benchmark's one track limit on x
-    recs = load_trials(a.run_dir)
-    rec = recs[a.trial]
-    X, Y = data_from_rollouts(p, [r for prev in recs[:a.trial] for r in prev.rollouts])
-    gp = (fitc_from_hyp(X, Y, rec.Xu, rec.hyp, GPTrainSettings(max_iter=cfg.fitc_max_iter))
-          if rec.Xu is not None else gp_from_hyp(X, Y, rec.hyp))
+    replay = replay_trial(a.run_dir, a.trial)  # the trial's GP, as its search saw it
+    gp, rec = replay.objective.gp, replay.record
+    (_, lo, hi), = replay.config.constraints  # the benchmark's one track limit on x
     rp = load_run_policy(a.run_dir, a.trial)
+    p = rp.problem
 
     def act(x_obs, _t):
         return actions(p, rp.policy, rp.theta, x_obs)[0]
