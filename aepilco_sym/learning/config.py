@@ -15,7 +15,7 @@ import numpy as np
 from ..gp.settings import GPTrainSettings
 from ..objective.constraints import CONSTRAINT_FORMS, risk_z
 from ..objective.numeric import RUNTIME_BACKENDS
-from ..objective.start_mixture import NO_CONSTRAINTS, check_share
+from ..objective.start_mixture import check_share
 from ..objective.terms import EXPLORATION_MODES
 from ..policy.make import POLICY_KINDS
 from ..problems.base import Problem
@@ -141,8 +141,10 @@ class LearnerConfig:
     (objective/start_mixture.py). Moment matching from the one Gaussian N(m0, S0) cannot see
     a minority of starts the policy fails from; the mixture can, at 2 D0 + 1 times the cost
     per evaluation. 0 = off. None (the default) = DEFAULT_MIXTURE in a run without chance
-    constraints and off in one with them, whose margins are per predicted Gaussian (run
-    folders written before this default read as off: ABSENT)."""
+    constraints and off in one with them (run folders written before this default read as
+    off: ABSENT). With chance constraints every component keeps the bounds
+    (Objective.constraint_values), so IPOPT sees K times the rows ('smooth' keeps that
+    cheap)."""
     start_mixture_when: str = "last"
     """When the start mixture applies: 'last' (the default) = in the last trial of a run that
     has succeeded (trial ``trials``, or ``stop_after_success`` trials after the first
@@ -289,8 +291,6 @@ class LearnerConfig:
             raise ValueError("c_objective: the generated C objective has no constraints")
         if self.start_mixture is not None:
             check_share(self.start_mixture)
-        if self.start_mixture and self.constraints:
-            raise ValueError(NO_CONSTRAINTS)
 
     def constraint_set(self, problem: Problem) -> ConstraintSet | None:
         """The run's constraints resolved against ``problem`` (None when there are none);

@@ -34,7 +34,6 @@ from ..codegen.compiled import CompiledObjective
 from ..gp.model import fit_gp
 from ..objective.constraints import risk_z
 from ..objective.numeric import make_objective
-from ..objective.start_mixture import NO_CONSTRAINTS
 from ..plant import Collect, Rollout, random_policy, simulator
 from ..policy.make import actions, make_policy
 from ..problems.base import Problem
@@ -185,9 +184,6 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
     rule = config.success_rule()
     config.alpha_0(p.default_alpha)  # an AEPILCO run without a weight fails here, not later
     cons = config.constraint_set(p)  # and an unknown constrained state
-    if cons is not None and config.start_mixture:
-        raise ValueError(f"{NO_CONSTRAINTS}, and {p.name} has its own; pass constraints=() "
-                         "to drop them")
     H = p.horizon
     history = list(history)
     if history and history[0].trial != 0:

@@ -21,7 +21,7 @@ from ..problems.constraints import ConstraintSet
 from ..util.validate import as_array, finite_scalar, integer
 from .constraints import CONSTRAINT_FORMS, risk_z
 from .graph import ObjectiveFunctions, build_objective
-from .start_mixture import NO_CONSTRAINTS, check_share, mixture_moments, start_components
+from .start_mixture import check_share, mixture_moments, start_components
 from .terms import EXPLORATION_MODES
 
 #: Where the N-sized work of moment matching runs: 'compiled' (the fused C block), 'graph'
@@ -86,8 +86,6 @@ class Objective:
             self._con = [ca.DM(c.A), ca.DM(c.lo), ca.DM(c.hi), ca.DM(risk_z(self.risk))]
         self._starts = [self._data]
         if check_share(self.start_mixture) > 0:
-            if self.constraints is not None:
-                raise ValueError(NO_CONSTRAINTS)
             means, covs = start_components(self.m0, self.S0, self.start_mixture)
             self._starts = [[ca.DM(m), ca.DM(S), *self._data[2:]]
                             for m, S in zip(means, covs, strict=True)]
@@ -134,10 +132,12 @@ class Objective:
 
     @property
     def n_constraint_rows(self) -> int:
-        """The rows IPOPT sees: ncon * H ('step'), ncon ('smooth'); 0 without constraints."""
+        """The rows IPOPT sees: ncon * H ('step'), ncon ('smooth'), times the K start
+        components of a mixture; 0 without constraints."""
         if self.constraints is None:
             return 0
-        return self.constraints.n * (self.H if self.constraint_form == "step" else 1)
+        per = self.constraints.n * (self.H if self.constraint_form == "step" else 1)
+        return per * len(self._starts)
 
     def _cons(self):
         if self.constraints is None:
@@ -145,32 +145,56 @@ class Objective:
                              "constraints=...))")
         return self.functions.constraints
 
+    def _per_start(self, fn: ca.Function, theta, *extra) -> list:
+        """fn's outputs as numpy arrays, one list per start component (one: no mixture)."""
+        th = self._theta(theta)
+        return [[np.array(v) for v in fn(th, *d, *self._con, *extra)] for d in self._starts]
+
     def merit(self, theta, rho: float, shift: float = 0.0) -> tuple[float, np.ndarray, float]:
         """F = J + rho P_shift, dF/dtheta (n_params,) and P_shift = sum h(max(0, shift - g))
-        at theta: the BFGS searches' objective (shift 0) and the restoration start's (IPOPT)."""
-        F, dF, P = self._cons().penalised(self._theta(theta), *self._data, *self._con, rho,
-                                          shift)
-        return float(F) - self.J_offset, np.array(dF).ravel(), float(P)
+        at theta: the BFGS searches' objective (shift 0) and the restoration start's (IPOPT).
+        With a start mixture, the components' mean of each (so P is the mean violation)."""
+        outs = self._per_start(self._cons().penalised, theta, rho, shift)
+        F, dF, P = (sum(o[i] for o in outs) / len(outs) for i in range(3))
+        return F.item() - self.J_offset, dF.ravel(), P.item()
 
     def constraint_values(self, theta) -> dict:
         """One forward pass: J (without penalty), the scaled margins g (ncon*H,) (row
         j*H + t-1: constraint j at step t, in units of its half-width), margin, mu, sd
         (ncon, H) in the constrained quantity's units, P = sum h(max(0, -g)) (h: Huber), and
-        ``rows``, what IPOPT sees (g, or for 'smooth' the soft minima (ncon,))."""
-        J, g, margin, mu, sd, P, soft = self._cons().values(self._theta(theta), *self._data,
-                                                            *self._con)
-        g = np.array(g).ravel()
-        return {"J": float(J) - self.J_offset, "g": g, "margin": np.array(margin),
-                "mu": np.array(mu), "sd": np.array(sd), "P": float(P),
-                "rows": g if self.constraint_form == "step" else np.array(soft).ravel()}
+        ``rows``, what IPOPT sees (g, or for 'smooth' the soft minima (ncon,)).
+
+        With a start mixture of K components (start_mixture.py) every component keeps its
+        own bounds: g and rows are the components' stacked (component k's block first at
+        k * ncon*H, resp. k * ncon), and since each component then leaves a bound with at
+        most its risk, so does the equal-weight mixture. margin is the worst component's;
+        mu +- z sd is the smallest interval holding every component's band mu_k +- z sd_k
+        (its exact margin is the worst component's); J and P are the components' means."""
+        outs = self._per_start(self._cons().values, theta)
+        J, g, margin, mu, sd, P, soft = outs[0]
+        if len(outs) > 1:
+            z = float(self._con[3])
+            J, P = (sum(o[i] for o in outs) / len(outs) for i in (0, 5))
+            g, soft = (np.concatenate([o[i].ravel() for o in outs]) for i in (1, 6))
+            margin = np.min([o[2] for o in outs], axis=0)
+            lo = np.min([o[3] - z * o[4] for o in outs], axis=0)
+            hi = np.max([o[3] + z * o[4] for o in outs], axis=0)
+            mu, sd = (lo + hi) / 2, (hi - lo) / (2 * z)
+        g = np.asarray(g).ravel()
+        return {"J": J.item() - self.J_offset, "g": g, "margin": margin, "mu": mu, "sd": sd,
+                "P": P.item(),
+                "rows": g if self.constraint_form == "step" else np.asarray(soft).ravel()}
 
     def constraint_derivs(self, theta):
         """J, dJ/dtheta (n_params,), the rows r IPOPT sees and dr/dtheta (rows, n_params):
-        IPOPT's first derivatives from one evaluation of the graph."""
-        J, dJ, r, jac = self._cons().derivs(self.constraint_form)(self._theta(theta),
-                                                                 *self._data, *self._con)
-        return (float(J) - self.J_offset, np.array(dJ).ravel(), np.array(r).ravel(),
-                np.array(jac))
+        IPOPT's first derivatives from one evaluation of the graph per start component
+        (a mixture: J and dJ the components' means, r and dr stacked as in
+        constraint_values)."""
+        outs = self._per_start(self._cons().derivs(self.constraint_form), theta)
+        J, dJ = (sum(o[i] for o in outs) / len(outs) for i in (0, 1))
+        r = np.concatenate([o[2].ravel() for o in outs])
+        jac = np.vstack([o[3] for o in outs])
+        return J.item() - self.J_offset, dJ.ravel(), r, jac
 
     def with_penalty(self, rho: float) -> Objective:
         """The same objective with penalty weight ``rho`` >= 0 in value_and_grad."""

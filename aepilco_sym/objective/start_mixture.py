@@ -21,10 +21,6 @@ import math
 
 import numpy as np
 
-#: Why a run or objective with chance constraints refuses the mixture.
-NO_CONSTRAINTS = ("start_mixture is not available with chance constraints (their margins are "
-                  "per predicted Gaussian)")
-
 
 def check_share(lam) -> float:
     """lam as a float, 0 (off) or in (0, 1); ValueError naming the value otherwise."""
@@ -65,4 +61,4 @@ def mixture_moments(means, covs) -> tuple[np.ndarray, np.ndarray]:
     return m, covs.mean(axis=0) + np.einsum("k...i,k...j->...ij", d, d) / len(means)
 
 
-__all__ = ["NO_CONSTRAINTS", "check_share", "mixture_moments", "start_components"]
+__all__ = ["check_share", "mixture_moments", "start_components"]

@@ -5,6 +5,7 @@ penalty search alone sits beside it."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from aepilco_sym.learning.constrained import (
     polish,
 )
 from aepilco_sym.objective.constraints import risk_z
+from aepilco_sym.objective.start_mixture import start_components
 from aepilco_sym.problems import CARTPOLE
 
 DATA = Path(__file__).parents[1] / "data" / "cartpole-policy-search.npz"
@@ -63,6 +65,23 @@ def test_ipopt_keeps_the_bounds_the_unconstrained_optimum_breaks(instance):
     assert res.J < H - 1.0
     again = optimize_policy(cons, res.theta, method="ipopt", max_iter=5)  # a feasible start
     assert again.feasible and again.J <= res.J  # is never lost
+
+
+def test_with_the_start_mixture_ipopt_keeps_every_component_s_bounds(instance):
+    """Each of the 2 D0 + 1 components keeps |x| <= LIMIT at IPOPT's solution, checked on
+    the single-Gaussian objective from each component's own N(m_k, S_k). The start (the
+    shared policy with its targets scaled by 0.1) breaks them: its soft minimum is -4.4."""
+    _, cons, _ = instance
+    d = np.load(DATA)
+    mix = replace(cons, start_mixture=0.5, constraint_form="smooth")
+    start = cons.rbf_params(d["centres"], 0.1 * d["targets"], d["log_lengthscales"])
+    assert mix.constraint_values(start)["rows"].min() < -1
+    res = optimize_policy(mix, start, method="ipopt", max_iter=5)
+    assert res.feasible and res.min_margin >= 0
+    means, covs = start_components(cons.m0, cons.S0, 0.5)
+    worst = [replace(cons, m0=m, S0=S).constraint_values(res.theta)["g"].min()
+             for m, S in zip(means, covs, strict=True)]
+    assert min(worst) == pytest.approx(res.min_margin, rel=1e-12)
 
 
 def test_a_penalty_point_outside_the_bounds_is_polished_inside_near_its_j(instance):

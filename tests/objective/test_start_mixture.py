@@ -98,15 +98,6 @@ def test_the_breakdown_gives_the_mixtures_predicted_moments(objectives):
     np.testing.assert_array_equal(one.breakdown(th)["Ec"], np.array(direct[1]).ravel())
 
 
-def test_the_mixture_refuses_chance_constraints():
-    X, Y, hyp = cartpole_gp_data(np.random.default_rng(7), 30)
-    with pytest.raises(ValueError, match="start_mixture is not available"):
-        ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=4, H=4, start_mixture=0.5,
-                          constraints=[("x", -1.0, 1.0)])
-    with pytest.raises(ValueError, match="start_mixture is not available"):
-        LearnerConfig(start_mixture=0.5, constraints=[("x", -1.0, 1.0)])
-
-
 def test_the_learner_applies_it_from_the_first_success_or_always():
     rec = [type("R", (), {"trial": t, "success": s})() for t, s in
            ((0, False), (1, False), (2, True), (3, False))]
@@ -151,8 +142,10 @@ def test_a_solved_runs_last_trial_uses_it_unless_the_problem_has_constraints():
     boxed = replace(CARTPOLE, constraints=(("x", -5.0, 5.0),))
     recs = list(learn(boxed, cfg))
     assert recs[1].success and [r.start_mixture for r in recs[1:]] == [0.0, 0.0]
-    with pytest.raises(ValueError, match="start_mixture is not available"):
-        list(learn(boxed, replace(cfg, start_mixture=0.5)))
+    # asked for, a constrained run uses it too: every component keeps the bounds
+    recs = list(learn(boxed, replace(cfg, start_mixture=0.5)))
+    assert [r.start_mixture for r in recs[1:]] == [0.0, 0.5]
+    assert recs[2].pred_margin.shape == (1, CARTPOLE.horizon)
 
 
 def test_a_run_records_the_mixture_and_its_trials_replay_exactly(tmp_path):
