@@ -5,7 +5,8 @@ Usage:
     python bench/bench_constraints.py run [--limit 0.3] [--risk 0.05] [--seeds 0 1 ...]
         [--methods ipopt bfgs-wp] [--trials 10] [--random-rollouts 1]
         [--stop-after-success 2] [--stuck-trials 3] [--stuck-explore F] [--no-noisy-input]
-        [--no-polish] [--minutes 60] [--eval-starts 100]
+        [--no-polish] [--start-mixture LAM] [--start-mixture-when solved|always|last]
+        [--constraint-form step|smooth] [--minutes 60] [--eval-starts 100]
         [--out bench/results/constraints] [--no-commit]
     python bench/bench_constraints.py report [--out bench/results/constraints]
     python bench/bench_constraints.py prefix --from DIR --out DIR2 [--stuck-trials 0]
@@ -82,10 +83,11 @@ def config(method: str, seed: int, a) -> LearnerConfig:
                          penalty_weight=a.penalty_weight, n_random=a.random_rollouts,
                          stuck_trials=a.stuck_trials, stuck_explore=a.stuck_explore,
                          noisy_input=a.noisy_input,
-                         # what every folder here records (with constraints the mixture is
-                         # off whatever the default), so they resume after the default's change
-                         start_mixture=0.0, start_mixture_when="solved",
-                         feasible_polish=a.polish)
+                         # the defaults are what every folder before the option records,
+                         # so they resume after the learner's default changed
+                         start_mixture=a.start_mixture,
+                         start_mixture_when=a.start_mixture_when,
+                         constraint_form=a.constraint_form, feasible_polish=a.polish)
 
 
 def commit(out: Path) -> None:
@@ -303,6 +305,12 @@ def main():
     run.add_argument("--no-polish", dest="polish", action="store_false",
                      help="IPOPT restores a penalty point outside the bounds itself "
                      "(LearnerConfig.feasible_polish off, as before 2026-12-21)")
+    run.add_argument("--start-mixture", type=float, default=0.0, metavar="LAM",
+                     help="every start component keeps the bounds (LearnerConfig."
+                     "start_mixture; 0: the one Gaussian, as before 2026-12-22)")
+    run.add_argument("--start-mixture-when", choices=("solved", "always", "last"),
+                     default="solved")
+    run.add_argument("--constraint-form", choices=("step", "smooth"), default="step")
     run.add_argument("--minutes", type=float, default=60.0)
     run.add_argument("--eval-starts", type=int, default=100,
                      help="a finished run's final policy is run from this many start states "

@@ -161,9 +161,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      help="per-step risk of leaving the bounds, in (0, 0.5) (default 0.05: "
                      "mean +- 1.96 std inside)")
     run.add_argument("--constraint-form", choices=CONSTRAINT_FORMS,
-                     help="ipopt's constraint rows: step (every step's margin, the default) or "
+                     help="ipopt's constraint rows: step (every step's margin, the default), "
                      "smooth (a soft minimum over the horizon per constraint: conservative, "
-                     "cheaper)")
+                     "cheaper) or cdf (the soft minimum of 1 - P(outside) / RISK, the exact "
+                     "Gaussian probability; with --start-mixture the mixture's)")
     run.add_argument("--penalty-weight", type=finite("--penalty-weight"), metavar="RHO",
                      help="the BFGS searches: weight of the constraint penalty (default 100; "
                      "ipopt takes them as constraints)")

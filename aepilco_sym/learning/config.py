@@ -194,8 +194,8 @@ class LearnerConfig:
     predicted probability >= 1 - eps at each step (mean +- z std inside, z = Phi^-1(1 -
     eps/2); objective/constraints.py)."""
     constraint_form: str = "step"
-    """IPOPT's constraint rows (objective/constraints.py): 'step' (every step's margin) or
-    'smooth' (one soft minimum over the horizon per constraint, conservative)."""
+    """IPOPT's rows (objective/constraints.py): 'step' (every step's margin), 'smooth' (a soft
+    minimum per constraint) or 'cdf' (that of 1 - P(outside) / risk: objective/tail_mass.py)."""
     penalty_weight: float = 100.0
     """rho: with constraints, the BFGS searches and L-BFGS-B minimise J + rho P, P the summed
     Huber function of the negative margins in units of each half-width

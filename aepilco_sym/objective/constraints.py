@@ -56,8 +56,8 @@ SMOOTH = 0.01
 VAR_FLOOR = 1e-12
 #: temperature of the soft minimum of the 'smooth' form, in half-widths
 TAU = 0.02
-#: the rows IPOPT may be given (module docstring)
-CONSTRAINT_FORMS = ("step", "smooth")
+#: the rows IPOPT may be given (module docstring; 'cdf': objective/tail_mass.py)
+CONSTRAINT_FORMS = ("step", "smooth", "cdf")
 #: names of the constraint data, the inputs after graph.INPUT_NAMES
 CON_INPUT_NAMES = ("con_A", "con_lo", "con_hi", "con_z")
 
@@ -150,8 +150,24 @@ class ConstraintGraph:
              self._soft],
             self._names, ["J", "g", "margin", "mu", "sd", "P", "s"]))
 
+    @property
+    def seeded(self) -> ca.Function:
+        """-> J, mu, sd (ncon, H) and d[J; S]/dtheta (1 + ncon, n_params) with
+        S_j = sum_t (seed_mu_jt mu_jt + seed_sd_jt sd_jt): one forward and one
+        (1 + ncon)-direction reverse pass, the 'cdf' form's derivatives (tail_mass.py)."""
+        def build():
+            smu = ca.MX.sym("seed_mu", self.ncon, self.H)
+            ssd = ca.MX.sym("seed_sd", self.ncon, self.H)
+            S = ca.sum2(smu * self._mu + ssd * self._sd)
+            return ca.Function("constraint_seeded", [*self._ins, smu, ssd],
+                               [self._J, self._mu, self._sd,
+                                ca.jacobian(ca.vertcat(self._J, S), self._theta)],
+                               [*self._names, "seed_mu", "seed_sd"],
+                               ["J", "mu", "sd", "dJS_dtheta"])
+        return self._get("seeded", build)
+
     def derivs(self, form: str = "step") -> ca.Function:
-        if form not in CONSTRAINT_FORMS:
+        if form not in CONSTRAINT_FORMS[:2]:
             raise ValueError(f"constraint form must be one of {CONSTRAINT_FORMS}, got {form!r}")
         rows = self._g if form == "step" else self._soft
         return self._get(f"derivs_{form}", lambda: ca.Function(

@@ -19,9 +19,10 @@ from ..policy.rbf import RBFPolicy
 from ..problems.base import Problem
 from ..problems.constraints import ConstraintSet
 from ..util.validate import as_array, finite_scalar, integer
-from .constraints import CONSTRAINT_FORMS, risk_z
+from .constraints import CONSTRAINT_FORMS, TAU, risk_z
 from .graph import ObjectiveFunctions, build_objective
 from .start_mixture import check_share, mixture_moments, start_components
+from .tail_mass import cdf_margins, soft_min
 from .terms import EXPLORATION_MODES
 
 #: Where the N-sized work of moment matching runs: 'compiled' (the fused C block), 'graph'
@@ -133,9 +134,11 @@ class Objective:
     @property
     def n_constraint_rows(self) -> int:
         """The rows IPOPT sees: ncon * H ('step'), ncon ('smooth'), times the K start
-        components of a mixture; 0 without constraints."""
+        components of a mixture; ncon ('cdf', any K); 0 without constraints."""
         if self.constraints is None:
             return 0
+        if self.constraint_form == "cdf":  # the mixture's own probability: one row each
+            return self.constraints.n
         per = self.constraints.n * (self.H if self.constraint_form == "step" else 1)
         return per * len(self._starts)
 
@@ -154,9 +157,26 @@ class Objective:
         """F = J + rho P_shift, dF/dtheta (n_params,) and P_shift = sum h(max(0, shift - g))
         at theta: the BFGS searches' objective (shift 0) and the restoration start's (IPOPT).
         With a start mixture, the components' mean of each (so P is the mean violation)."""
+        if self.constraint_form == "cdf":  # P on the probability margins q_t, every step
+            cv = self.constraint_values(theta)
+            v = np.maximum(0.0, shift - cv["g"].reshape(cv["q_mu"].shape[1:]))
+            P = float(np.sum(np.where(v <= 1, v**2, 2 * v - 1)))
+            c = -rho * np.where(v <= 1, 2 * v, 2.0)  # d(rho P)/dq
+            dJ, dS = self._seeded(theta, cv, c[None].repeat(len(self._starts), 0))
+            return cv["J"] + rho * P, dJ + dS.sum(axis=0), P
         outs = self._per_start(self._cons().penalised, theta, rho, shift)
         F, dF, P = (sum(o[i] for o in outs) / len(outs) for i in range(3))
         return F.item() - self.J_offset, dF.ravel(), P.item()
+
+    def _seeded(self, theta, cv: dict, c) -> tuple[np.ndarray, np.ndarray]:
+        """dJ/dtheta (n_params,) (the components' mean) and d(sum_t c_jt q_jt)/dtheta
+        (ncon, n_params) for seeds c (K, ncon, H) per component on q (tail_mass.py)."""
+        th = self._theta(theta)
+        dJ, dS = 0.0, 0.0
+        for d, smu, ssd in zip(self._starts, c * cv["q_mu"], c * cv["q_sd"], strict=True):
+            jac = np.array(self._cons().seeded(th, *d, *self._con, ca.DM(smu), ca.DM(ssd))[3])
+            dJ, dS = dJ + jac[0], dS + jac[1:]
+        return dJ / len(self._starts), dS
 
     def constraint_values(self, theta) -> dict:
         """One forward pass: J (without penalty), the scaled margins g (ncon*H,) (row
@@ -169,7 +189,11 @@ class Objective:
         k * ncon*H, resp. k * ncon), and since each component then leaves a bound with at
         most its risk, so does the equal-weight mixture. margin is the worst component's;
         mu +- z sd is the smallest interval holding every component's band mu_k +- z sd_k
-        (its exact margin is the worst component's); J and P are the components' means."""
+        (its exact margin is the worst component's); J and P are the components' means.
+
+        The 'cdf' form (tail_mass.py): g (ncon*H,) and margin (ncon, H) are instead
+        q = 1 - P_t / eps, P_t the (mixture's) predicted probability outside, rows its soft
+        minima (ncon,), P the penalty on q, and q_mu, q_sd (K, ncon, H) q's partials."""
         outs = self._per_start(self._cons().values, theta)
         J, g, margin, mu, sd, P, soft = outs[0]
         if len(outs) > 1:
@@ -181,15 +205,30 @@ class Objective:
             hi = np.max([o[3] + z * o[4] for o in outs], axis=0)
             mu, sd = (lo + hi) / 2, (hi - lo) / (2 * z)
         g = np.asarray(g).ravel()
-        return {"J": J.item() - self.J_offset, "g": g, "margin": margin, "mu": mu, "sd": sd,
-                "P": P.item(),
-                "rows": g if self.constraint_form == "step" else np.asarray(soft).ravel()}
+        out = {"J": J.item() - self.J_offset, "g": g, "margin": margin, "mu": mu, "sd": sd,
+               "P": P.item(),
+               "rows": g if self.constraint_form == "step" else np.asarray(soft).ravel()}
+        if self.constraint_form == "cdf":  # the mixture's probability outside (tail_mass.py)
+            c = self.constraints
+            q, q_mu, q_sd = cdf_margins([o[3] for o in outs], [o[4] for o in outs], c.lo,
+                                        c.hi, self.risk)
+            v = np.maximum(0.0, -q)
+            out |= {"g": q.ravel(), "margin": q, "rows": soft_min(q, TAU)[0], "q_mu": q_mu,
+                    "q_sd": q_sd,
+                    "P": float(np.sum(np.where(v <= 1, v**2, 2 * v - 1)))}
+        return out
 
     def constraint_derivs(self, theta):
         """J, dJ/dtheta (n_params,), the rows r IPOPT sees and dr/dtheta (rows, n_params):
         IPOPT's first derivatives from one evaluation of the graph per start component
         (a mixture: J and dJ the components' means, r and dr stacked as in
         constraint_values)."""
+        if self.constraint_form == "cdf":  # r_j = softmin_t q_jt: seeds its weights
+            cv = self.constraint_values(theta)
+            q = cv["g"].reshape(cv["q_mu"].shape[1:])
+            r, w = soft_min(q, TAU)
+            dJ, dr = self._seeded(theta, cv, w[None].repeat(len(self._starts), 0))
+            return cv["J"], dJ, r, dr
         outs = self._per_start(self._cons().derivs(self.constraint_form), theta)
         J, dJ = (sum(o[i] for o in outs) / len(outs) for i in (0, 1))
         r = np.concatenate([o[2].ravel() for o in outs])

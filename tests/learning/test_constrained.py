@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.stats import norm
 
 import aepilco_sym as ae
 from aepilco_sym.learning import optimize_policy
@@ -82,6 +83,25 @@ def test_with_the_start_mixture_ipopt_keeps_every_component_s_bounds(instance):
     worst = [replace(cons, m0=m, S0=S).constraint_values(res.theta)["g"].min()
              for m, S in zip(means, covs, strict=True)]
     assert min(worst) == pytest.approx(res.min_margin, rel=1e-12)
+
+
+def test_in_the_cdf_form_ipopt_keeps_the_mixture_s_probability_outside_below_the_risk(
+        instance):
+    """'cdf' with the mixture: at IPOPT's solution every step's predicted probability of
+    leaving |x| <= LIMIT, the components' mean of their Gaussian tails (scipy), is <= RISK."""
+    _, cons, _ = instance
+    d = np.load(DATA)
+    mix = replace(cons, start_mixture=0.5, constraint_form="cdf")
+    start = cons.rbf_params(d["centres"], 0.1 * d["targets"], d["log_lengthscales"])
+    res = optimize_policy(mix, start, method="ipopt", max_iter=5)
+    assert res.feasible and res.min_margin >= 0
+    means, covs = start_components(cons.m0, cons.S0, 0.5)
+    each = [replace(cons, m0=m, S0=S).constraint_values(res.theta) for m, S in
+            zip(means, covs, strict=True)]
+    P = np.mean([norm.cdf(-LIMIT, e["mu"], e["sd"]) + norm.sf(LIMIT, e["mu"], e["sd"])
+                 for e in each], axis=0)
+    assert P.max() <= RISK and P.max() > 0.1 * RISK  # kept, and near the bound somewhere
+    assert np.min([e["g"].min() for e in each]) < 0  # some component outside its own band
 
 
 def test_a_penalty_point_outside_the_bounds_is_polished_inside_near_its_j(instance):

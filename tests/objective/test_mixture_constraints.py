@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.stats import norm
 
 import aepilco_sym as ae
 from aepilco_sym.objective.constraints import risk_z
@@ -93,3 +94,57 @@ def test_the_mixture_s_derivatives_match_finite_differences(pair):
                       - mix.merit(th - h * e, 7.0, 0.05)[0]) / (2 * h)
                      for e in np.eye(mix.n_params)])
     assert rel_err(dF, fd_F) < 1e-6
+
+
+@pytest.fixture(scope="module")
+def cdf_pair():
+    """The synthetic objective in the 'cdf' form, one Gaussian and the mixture."""
+    X, Y, hyp = cartpole_gp_data(np.random.default_rng(7), 30)
+    one = ae.make_objective(CARTPOLE, X, Y, log_hyp=hyp, n_centres=6, H=8, alpha=0.05,
+                            constraints=[("x", -1.5, 1.0), TIP], risk=0.1,
+                            constraint_form="cdf")
+    return one, replace(one, start_mixture=LAM)
+
+
+def test_the_cdf_form_is_the_mixture_s_probability_outside(cdf_pair):
+    one, mix = cdf_pair
+    th = one.initial_params() + 0.2 * np.random.default_rng(3).standard_normal(one.n_params)
+    c = one.constraints
+    lo, hi = np.asarray(c.lo)[:, None], np.asarray(c.hi)[:, None]
+    for obj, comps in ((one, [one]), (mix, components(one))):
+        each = [replace(k, constraint_form="step").constraint_values(th) for k in comps]
+        P = np.mean([norm.cdf(lo, e["mu"], e["sd"]) + norm.sf(hi, e["mu"], e["sd"])
+                     for e in each], axis=0)
+        cv = obj.constraint_values(th)
+        np.testing.assert_allclose(cv["g"], (1 - P / one.risk).ravel(), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(cv["margin"], 1 - P / one.risk, rtol=1e-9, atol=1e-12)
+        assert obj.n_constraint_rows == c.n and cv["rows"].shape == (c.n,)
+        assert np.all(cv["rows"] <= cv["g"].reshape(c.n, -1).min(axis=1))  # conservative
+        assert 0.05 < P.max() and P.min() < 0.05  # steps on both sides of eps = 0.1
+    # and Monte Carlo of the mixture's own prediction at the step nearest eps
+    j, t = np.unravel_index(np.argmin(np.abs(P - 0.1)), P.shape)
+    rng = np.random.default_rng(0)
+    k = rng.integers(0, len(each), 400_000)
+    s = np.array([e["mu"][j, t] for e in each])[k] + np.array(
+        [e["sd"][j, t] for e in each])[k] * rng.standard_normal(k.size)
+    share = np.mean((s < lo[j, 0]) | (s > hi[j, 0]))
+    assert abs(share - P[j, t]) < 4 * np.sqrt(P[j, t] * (1 - P[j, t]) / k.size)
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_the_cdf_form_s_derivatives_match_finite_differences(cdf_pair, which):
+    obj = cdf_pair[which]
+    th = obj.initial_params() + 0.2 * np.random.default_rng(4).standard_normal(obj.n_params)
+    J, dJ, r, jac = obj.constraint_derivs(th)
+    assert jac.shape == (obj.constraints.n, obj.n_params)
+    h, eye = 1e-6, np.eye(obj.n_params)
+    vals = [(obj.constraint_values(th + h * e), obj.constraint_values(th - h * e)) for e in eye]
+    assert rel_err(jac, np.array([(u["rows"] - d["rows"]) / (2 * h) for u, d in vals]).T) < 1e-6
+    assert rel_err(dJ, np.array([(u["J"] - d["J"]) / (2 * h) for u, d in vals])) < 1e-6
+    F, dF, P = obj.merit(th, 7.0, 0.05)
+    v = np.maximum(0, 0.05 - obj.constraint_values(th)["g"])
+    assert P == pytest.approx(np.sum(np.where(v <= 1, v**2, 2 * v - 1)), rel=1e-12)
+    assert F == pytest.approx(J + 7.0 * P, rel=1e-12) and P > 1  # both parts of the Huber
+    fd = [(obj.merit(th + h * e, 7.0, 0.05)[0] - obj.merit(th - h * e, 7.0, 0.05)[0]) / (2 * h)
+          for e in eye]
+    assert rel_err(dF, np.array(fd)) < 1e-6
