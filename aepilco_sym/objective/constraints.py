@@ -167,8 +167,8 @@ class ConstraintGraph:
         return self._get("seeded", build)
 
     def derivs(self, form: str = "step") -> ca.Function:
-        if form not in CONSTRAINT_FORMS[:2]:
-            raise ValueError(f"constraint form must be one of {CONSTRAINT_FORMS}, got {form!r}")
+        if form not in CONSTRAINT_FORMS[:2]:  # 'cdf' takes its derivatives from ``seeded``
+            raise ValueError(f"derivs is for the forms {CONSTRAINT_FORMS[:2]}, got {form!r}")
         rows = self._g if form == "step" else self._soft
         return self._get(f"derivs_{form}", lambda: ca.Function(
             f"constraint_derivs_{form}", self._ins,

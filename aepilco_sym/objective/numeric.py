@@ -22,7 +22,7 @@ from ..util.validate import as_array, finite_scalar, integer
 from .constraints import CONSTRAINT_FORMS, TAU, risk_z
 from .graph import ObjectiveFunctions, build_objective
 from .start_mixture import check_share, mixture_moments, start_components
-from .tail_mass import cdf_margins, soft_min
+from .tail_mass import cdf_margins, huber, soft_min
 from .terms import EXPLORATION_MODES
 
 #: Where the N-sized work of moment matching runs: 'compiled' (the fused C block), 'graph'
@@ -159,10 +159,8 @@ class Objective:
         With a start mixture, the components' mean of each (so P is the mean violation)."""
         if self.constraint_form == "cdf":  # P on the probability margins q_t, every step
             cv = self.constraint_values(theta)
-            v = np.maximum(0.0, shift - cv["g"].reshape(cv["q_mu"].shape[1:]))
-            P = float(np.sum(np.where(v <= 1, v**2, 2 * v - 1)))
-            c = -rho * np.where(v <= 1, 2 * v, 2.0)  # d(rho P)/dq
-            dJ, dS = self._seeded(theta, cv, c[None].repeat(len(self._starts), 0))
+            P, dh = huber(np.maximum(0.0, shift - cv["margin"]))
+            dJ, dS = self._seeded(theta, cv, -rho * dh)  # d(rho P)/dq = -rho h'
             return cv["J"] + rho * P, dJ + dS.sum(axis=0), P
         outs = self._per_start(self._cons().penalised, theta, rho, shift)
         F, dF, P = (sum(o[i] for o in outs) / len(outs) for i in range(3))
@@ -170,7 +168,7 @@ class Objective:
 
     def _seeded(self, theta, cv: dict, c) -> tuple[np.ndarray, np.ndarray]:
         """dJ/dtheta (n_params,) (the components' mean) and d(sum_t c_jt q_jt)/dtheta
-        (ncon, n_params) for seeds c (K, ncon, H) per component on q (tail_mass.py)."""
+        (ncon, n_params) for seeds c (ncon, H) on q (tail_mass.py)."""
         th = self._theta(theta)
         dJ, dS = 0.0, 0.0
         for d, smu, ssd in zip(self._starts, c * cv["q_mu"], c * cv["q_sd"], strict=True):
@@ -212,10 +210,8 @@ class Objective:
             c = self.constraints
             q, q_mu, q_sd = cdf_margins([o[3] for o in outs], [o[4] for o in outs], c.lo,
                                         c.hi, self.risk)
-            v = np.maximum(0.0, -q)
             out |= {"g": q.ravel(), "margin": q, "rows": soft_min(q, TAU)[0], "q_mu": q_mu,
-                    "q_sd": q_sd,
-                    "P": float(np.sum(np.where(v <= 1, v**2, 2 * v - 1)))}
+                    "q_sd": q_sd, "P": huber(np.maximum(0.0, -q))[0]}
         return out
 
     def constraint_derivs(self, theta):
@@ -225,9 +221,8 @@ class Objective:
         constraint_values)."""
         if self.constraint_form == "cdf":  # r_j = softmin_t q_jt: seeds its weights
             cv = self.constraint_values(theta)
-            q = cv["g"].reshape(cv["q_mu"].shape[1:])
-            r, w = soft_min(q, TAU)
-            dJ, dr = self._seeded(theta, cv, w[None].repeat(len(self._starts), 0))
+            r, w = soft_min(cv["margin"], TAU)
+            dJ, dr = self._seeded(theta, cv, w)
             return cv["J"], dJ, r, dr
         outs = self._per_start(self._cons().derivs(self.constraint_form), theta)
         J, dJ = (sum(o[i] for o in outs) / len(outs) for i in (0, 1))

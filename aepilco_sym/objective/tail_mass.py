@@ -59,10 +59,12 @@ def soft_min(q, tau: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 
-def q_seeds(mu, sd, lo, hi, eps: float, c) -> tuple[np.ndarray, np.ndarray]:
-    """Seeds (K, ncon, H) on each component's mu and sd whose seeded reverse pass gives
-    d(sum_jt c_jt q_jt)/dtheta, for seeds c (ncon, H) on the margins q (cdf_margins)."""
-    _, dmu, dsd = cdf_margins(mu, sd, lo, hi, eps)
-    c = np.asarray(c, float)[None]
-    return c * dmu, c * dsd
-__all__ = ["cdf_margins", "component_tails", "q_seeds", "soft_min"]
+
+def huber(v) -> tuple[float, np.ndarray]:
+    """sum_i h(v_i) and h'(v) for violations v >= 0, h(v) = v^2 (v <= 1), 2 v - 1 beyond:
+    the penalty of constraints.penalty, here on the margins q."""
+    v = np.asarray(v, float)
+    return float(np.sum(np.where(v <= 1, v**2, 2 * v - 1))), np.where(v <= 1, 2 * v, 2.0)
+
+
+__all__ = ["cdf_margins", "component_tails", "huber", "soft_min"]
