@@ -137,6 +137,70 @@ def test_block_numbers_do_not_depend_on_threads(latent):
             assert np.array_equal(a, b)
 
 
+@pytest.mark.parametrize("N,D,E,latent", [(31, 3, 3, True), (17, 6, 4, True),
+                                           (40, 5, 1, False), (9, 1, 1, True)])
+def test_block_gradient_in_m_and_S_alone(N, D, E, latent):
+    """Differentiated in m and S only (the latent GP in a policy search), CasADi asks the
+    block for no adjoint of X, beta, hyp or iK, and the block takes its lean reverse sweep:
+    the same gradients as the graph's."""
+    vals, rng = _problem(N + 2 * D + E, N, D, E)
+    w = rng.standard_normal(E + E * E + D * E)
+    g = {}
+    for backend in ("graph", "compiled"):
+        syms = [ca.MX.sym(n, *np.atleast_2d(v).shape if v.ndim > 1 else (v.size,))
+                for n, v in zip(NAMES, vals, strict=True)]
+        M, Sy, C = gp_moments_expr(*syms[:5], syms[5] if latent else None, backend=backend)
+        J = ca.dot(ca.DM(w), ca.vertcat(M, ca.vec(Sy), ca.vec(C)))
+        f = ca.Function("f", syms, [ca.gradient(J, syms[0]), ca.gradient(J, syms[1])])
+        g[backend] = [np.array(r) for r in f(*vals)]
+    for name, a, b in zip(("m", "S"), g["compiled"], g["graph"], strict=True):
+        assert np.linalg.norm(b) > 0
+        assert rel_err(a, b) < 1e-11, name
+
+
+def _adj1(f, args, seeds, skip):
+    """The block's adj1_ called directly, with NULL for the adjoints in ``skip``."""
+    from aepilco_sym.native.gp_block import _loaded
+
+    lib = _loaded[f.name()]
+    ptr = ctypes.POINTER(ctypes.c_double)
+    cols = [np.asfortranarray(np.atleast_1d(np.asarray(a, float))) for a in [*args, *seeds]]
+    arg = (ptr * (len(args) + 2 * len(seeds)))()
+    for i, c in enumerate(cols[:len(args)]):
+        arg[i] = c.ctypes.data_as(ptr)
+    for i, c in enumerate(cols[len(args):]):  # the nominal outputs stay NULL
+        arg[len(args) + len(seeds) + i] = c.ctypes.data_as(ptr)
+    outs = [np.zeros(f.size_in(i), order="F") for i in range(f.n_in())]
+    res = (ptr * f.n_in())()
+    for i, o in enumerate(outs):
+        res[i] = None if f.name_in(i) in skip else o.ctypes.data_as(ptr)
+    assert getattr(lib, f"adj1_{f.name()}")(arg, res, None, None, 0) == 0
+    return {f.name_in(i): o for i, o in enumerate(outs)}
+
+
+@pytest.mark.parametrize("latent", [True, False])
+def test_the_lean_reverse_sweep_gives_the_full_ones_adjoints(latent):
+    """Without the adjoints of X, beta, hyp (and iK) the reverse sweep leaves out zeta_b's
+    rows and the weights' sums (gp_block.c, lean); the adjoints of m, iB, ldGa, T and ldG
+    it returns are the full sweep's to round-off."""
+    N, D, E = 23, 4, 3
+    P = E * (E + 1) // 2
+    vals, rng = _problem(3, N, D, E)
+    m, S, X, beta, hyp, iK = vals
+    f = gp_block_compiled(N, D, E, latent)
+    args = [X, m, beta, hyp, np.hstack([np.linalg.inv(S + np.diag(np.exp(2 * hyp[:D, a])))
+                                        for a in range(E)]),
+            rng.uniform(0.1, 1, E), np.hstack([0.2 * random_cov(rng, D) for _ in range(P)]),
+            rng.uniform(0.1, 1, P)] + ([iK] if latent else [])
+    seeds = [rng.standard_normal(f.size_out(i)) for i in range(f.n_out())]
+    full = _adj1(f, args, seeds, skip=())
+    lean = _adj1(f, args, seeds, skip=("X", "beta", "hyp", "iK"))
+    for name in ("m", "iB", "ldGa", "T", "ldG"):
+        assert np.linalg.norm(full[name]) > 0, name
+        assert rel_err(lean[name], full[name]) < 1e-12, name
+    assert not np.any(lean["X"]) and not np.any(lean["hyp"])  # NULL: nothing written
+
+
 def _eval_in_child(vals, w, queue):
     queue.put(_eval("compiled", vals, True, w)[0])
 

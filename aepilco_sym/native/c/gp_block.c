@@ -362,6 +362,8 @@ static void kern_fwd(const double* restrict A, const double* restrict B,
 
 /* ---- its reverse: G = (sb wa wb^T + tb W) * Q (doubled above the diagonal when sym);
    ub = G 1, vb = G^T 1, Ab = G B, Bb = G^T A, wab, wbb; Wb = d t / d W (may be NULL).
+   lean: Bb, wab and wbb are left zero (pair_adj), which saves D + 2 of the 2 D + 4 products
+   per element besides its exponential.
    JB columns share one pass over the rows: row i's A_i is loaded, and Ab_i, ub_i and wab_i
    are updated, once per JB columns instead of once per column. ---- */
 typedef struct {  /* the constants of a column j and its sums over the rows */
@@ -392,7 +394,7 @@ static inline __attribute__((always_inline)) void block_rows_(
     const double* restrict A, const double* restrict u, const double* restrict wa,
     const double* restrict W, double ftb, casadi_int n, col_t* restrict c,
     double* restrict Ab, double* restrict ub, double* restrict wab, double* restrict Wb,
-    const int hw, const int hwb, const int guard) {
+    const int hw, const int hwb, const int guard, const int lean) {
   double b[JB][D_], v[JB], swb[JB], gv[JB] = {0}, gwb[JB] = {0}, bb[JB][D_] = {{0}};
   for (int q = 0; q < JB; ++q) {
     v[q] = c[q].v; swb[q] = c[q].swb;
@@ -407,11 +409,16 @@ static inline __attribute__((always_inline)) void block_rows_(
       const double e = q_entry_(a, 1, u[i] + v[q], b[q], guard);
       if (hwb) Wb[i + q * N_] = ftb * e;
       const double g = (swb[q] * wa[i] + (hw ? ftb * W[i + q * N_] : 0)) * e;
-      gs += g; es += swb[q] * e; gv[q] += g; gwb[q] += wa[i] * e;
+      gs += g; gv[q] += g;
+      if (!lean) { es += swb[q] * e; gwb[q] += wa[i] * e; }
 #pragma GCC unroll 16
-      for (int d = 0; d < D_; ++d) { ab[d] += g * b[q][d]; bb[q][d] += g * a[d]; }
+      for (int d = 0; d < D_; ++d) {
+        ab[d] += g * b[q][d];
+        if (!lean) bb[q][d] += g * a[d];
+      }
     }
-    ub[i] += gs; wab[i] += es;
+    ub[i] += gs;
+    if (!lean) wab[i] += es;
 #pragma GCC unroll 16
     for (int d = 0; d < D_; ++d) Ab[i + d * N_] += ab[d];
   }
@@ -421,23 +428,32 @@ static inline __attribute__((always_inline)) void block_rows_(
   }
 }
 /* rows [0, n) of the JB columns from j0 (W, Wb: their first), without exp_'s checks where
-   the bounds allow */
+   the bounds allow; lean: without Bb, wab and wbb (kern_adj) */
 static void block_rows(const double* A, const double* u, const double* wa, const double* W,
                        double ftb, casadi_int j0, casadi_int n, col_t* c, double* Ab,
-                       double* ub, double* wab, double* Wb, const bound_t* bd) {
+                       double* ub, double* wab, double* Wb, const bound_t* bd, int lean) {
   const int fast = fast_block(bd, j0);
-  if (!W && fast)
-    block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0, 0);
+  if (lean) {  /* Wb is not asked for with lean */
+    if (!W && fast)
+      block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0, 0, 1);
+    else if (!W)
+      block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0, 1, 1);
+    else if (fast)
+      block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0, 0, 1);
+    else
+      block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0, 1, 1);
+  } else if (!W && fast)
+    block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0, 0, 0);
   else if (!W)
-    block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0, 1);
+    block_rows_(A, u, wa, 0, ftb, n, c, Ab, ub, wab, 0, 0, 0, 1, 0);
   else if (!Wb && fast)
-    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0, 0);
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0, 0, 0);
   else if (!Wb)
-    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0, 1);
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, 0, 1, 0, 1, 0);
   else if (fast)
-    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, Wb, 1, 1, 0);
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, Wb, 1, 1, 0, 0);
   else
-    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, Wb, 1, 1, 1);
+    block_rows_(A, u, wa, W, ftb, n, c, Ab, ub, wab, Wb, 1, 1, 1, 0);
 }
 
 static void kern_adj(const double* restrict A, const double* restrict B,
@@ -446,7 +462,7 @@ static void kern_adj(const double* restrict A, const double* restrict B,
                      const double* restrict W, int symm, double sb, double tb,
                      double* restrict Ab, double* restrict Bb, double* restrict ub,
                      double* restrict vb, double* restrict wab, double* restrict wbb,
-                     double* restrict Wb, const bound_t* bd) {
+                     double* restrict Wb, const bound_t* bd, int lean) {
   const double f = symm ? 2.0 : 1.0, ftb = f * tb;
   for (casadi_int k = 0; k < N_ * D_; ++k) Ab[k] = 0;
   for (casadi_int k = 0; k < N_; ++k) { ub[k] = 0; wab[k] = 0; }
@@ -464,7 +480,7 @@ static void kern_adj(const double* restrict A, const double* restrict B,
     const casadi_int shared = symm ? j0 : N_;
     if (nc == JB)
       block_rows(A, u, wa, W ? W + j0 * N_ : 0, ftb, j0, shared, c, Ab, ub, wab,
-                 Wb ? Wb + j0 * N_ : 0, bd);
+                 Wb ? Wb + j0 * N_ : 0, bd, lean);
     else
       for (int q = 0; q < nc; ++q)
         col_rows(A, u, wa, W ? W + (j0 + q) * N_ : 0, ftb, 0, shared, c + q, Ab, ub, wab,
@@ -489,11 +505,13 @@ static void kern_adj(const double* restrict A, const double* restrict B,
           cq->bb[d] += g * A[j + d * N_];
         }
       }
-      for (int d = 0; d < D_; ++d) Bb[j + d * N_] = cq->bb[d];
+      for (int d = 0; d < D_; ++d) Bb[j + d * N_] = lean ? 0 : cq->bb[d];
       vb[j] = cq->gv;
-      wbb[j] = sb * cq->gwb;
+      wbb[j] = lean ? 0 : sb * cq->gwb;
     }
   }
+  if (lean)
+    for (casadi_int k = 0; k < N_; ++k) wab[k] = 0;
 }
 
 /* ---- one pair's work space and results (one per pair: no sharing between threads) ---- */
@@ -502,6 +520,7 @@ typedef struct {
   double Ab[N_ * D_], Bb[N_ * D_], Bc[N_ * D_], ub[N_], vb[N_];
   /* shares of the shared adjoints: lk_bar of a and b, beta_bar of a and b, zeta_bar */
   double lka[N_], lkb[N_], wa[N_], wb[N_], za[N_ * D_], zb[N_ * D_];
+  double bsum[D_];  /* lean: the column sums of Bc, A^T ub, which zb leaves out */
   bound_t bd;  /* where the sweeps may skip exp_'s checks */
 } pair_t;
 static pair_t PW[P_];
@@ -529,6 +548,7 @@ static void pair_terms(int k, const prep_t* p, const double* T, const double* ld
 /* ---- the pairs of one call, on n_threads threads ---- */
 typedef struct {
   int adj;  /* 0: forward, 1: reverse */
+  int lean;  /* reverse: only the adjoints of m, iB, ldGa, T and ldG are asked for */
   const prep_t* p;
   const double *beta, *T, *ldG, *iK;
   int want_t;  /* forward: t is needed */
@@ -551,7 +571,7 @@ static void pair_fwd(const job_t* j, int k) {
 
 static void pair_adj(int k, const prep_t* p, const double* beta, const double* T,
                      const double* ldG, const double* iK, double* iKb, const double* sb,
-                     const double* tb, double* Tb, double* ldGb, pair_t* w);
+                     const double* tb, double* Tb, double* ldGb, int lean, pair_t* w);
 
 static void* take_pairs(void* arg) {
   job_t* j = arg;
@@ -560,7 +580,7 @@ static void* take_pairs(void* arg) {
     const int k = ORDER[q];
     if (j->adj)
       pair_adj(k, j->p, j->beta, j->T, j->ldG, j->iK, j->iKb, j->sb, j->tb, j->Tb, j->ldGb,
-               PW + k);
+               j->lean, PW + k);
     else
       pair_fwd(j, k);
   }
@@ -603,7 +623,8 @@ static void block_fwd(const double** arg, double** res) {
       }
   }
   double s[P_], t[P_];
-  job_t job = {0, p, beta, T, ldG, iK, LAT_ && res[3], s, t, 0, 0, 0, 0, 0, 0};
+  job_t job = {.adj = 0, .p = p, .beta = beta, .T = T, .ldG = ldG, .iK = iK,
+               .want_t = LAT_ && res[3], .s = s, .t = t};
   run_pairs(&job);
   for (int k = 0; k < P_; ++k) {
     if (res[2]) res[2][k] = s[k];
@@ -616,10 +637,14 @@ static double nub[N_ * D_], zb[E_][N_ * D_], lkb[E_][N_];
 static double sX[N_ * D_], sbeta[N_ * E_], shyp[(D_ + 2) * E_], siB[D_ * D_ * E_], sE[E_],
     sT[D_ * D_ * P_], sP[P_], sm[D_];
 
-/* pair k's reverse: Tb and ldGb of k directly, its shares of the shared adjoints into w */
+/* pair k's reverse: Tb and ldGb of k directly, its shares of the shared adjoints into w.
+   lean (no adjoint of X, beta, hyp or iK asked for; the latent GP in a policy search): m is
+   then the only way to zeta, and m_bar = -sum_i nu_bar_i needs only the column sums of
+   zeta_b's share Bc, sum_j Bc_j = sum_ij g_ij A_i = A^T ub; w->zb leaves Bc out and
+   w->bsum holds that sum (zero when not lean) */
 static void pair_adj(int k, const prep_t* p, const double* beta, const double* T,
                      const double* ldG, const double* iK, double* iKb, const double* sb,
-                     const double* tb, double* Tb, double* ldGb, pair_t* w) {
+                     const double* tb, double* Tb, double* ldGb, int lean, pair_t* w) {
   const int a = PA[k], b = PB[k], symm = a == b;
   const double sbk = sb ? sb[k] : 0, tbk = (tb && symm) ? tb[a] : 0;
   double Ts[D_ * D_], Tsb[D_ * D_];
@@ -627,8 +652,14 @@ static void pair_adj(int k, const prep_t* p, const double* beta, const double* T
   const double* W = (LAT_ && symm) ? iK + a * N_ * N_ : 0;
   double* Wb = (LAT_ && symm && iKb) ? iKb + a * N_ * N_ : 0;
   kern_adj(w->A, p->zeta[b], w->u, w->v, beta + a * N_, beta + b * N_, W, symm, sbk, tbk,
-           w->Ab, w->Bc, w->ub, w->vb, w->wa, w->wb, Wb, &w->bd);
+           w->Ab, w->Bc, w->ub, w->vb, w->wa, w->wb, Wb, &w->bd, lean);
   const double *za = p->zeta[a], *zbv = p->zeta[b];
+  for (int d = 0; d < D_; ++d) {
+    double acc = 0;
+    if (lean)
+      for (casadi_int i = 0; i < N_; ++i) acc += w->ub[i] * w->A[i + d * N_];
+    w->bsum[d] = acc;
+  }
   double sumu = 0;
   for (casadi_int i = 0; i < N_; ++i) {
     sumu += w->ub[i];
@@ -726,8 +757,13 @@ static void block_adj(const double** arg, double** res) {
     lsf2b[a] += rsum;
     ldGab[a] = -rsum / 2;
   }
-  job_t job = {1, p, beta, T, ldG, iK, 0, 0, 0, iKb, sb, tb, Tb, ldGb, 0};
+  const int lean = !res[0] && !res[2] && !res[3] && !iKb;
+  job_t job = {.adj = 1, .lean = lean, .p = p, .beta = beta, .T = T, .ldG = ldG, .iK = iK,
+               .iKb = iKb, .sb = sb, .tb = tb, .Tb = Tb, .ldGb = ldGb};
   run_pairs(&job);
+  double mc[D_] = {0};  /* lean: sum_i of what zb leaves out of nu_bar (pair_adj) */
+  for (int k = 0; k < P_; ++k)
+    for (int d = 0; d < D_; ++d) mc[d] += PW[k].bsum[d] * p->iell2[PB[k]][d];
   for (int k = 0; k < P_; ++k) {  /* the pairs' shares, summed in pair order */
     const int a = PA[k], b = PB[k];
     const pair_t* w = PW + k;
@@ -764,7 +800,7 @@ static void block_adj(const double** arg, double** res) {
   for (int d = 0; d < D_; ++d) {
     double s = 0;
     for (casadi_int i = 0; i < N_; ++i) { Xb[i + d * N_] = nub[i + d * N_]; s += nub[i + d * N_]; }
-    mb[d] = -s;
+    mb[d] = -(s + mc[d]);
   }
 }
 
