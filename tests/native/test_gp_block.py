@@ -38,8 +38,8 @@ def _problem(seed, N, D, E, S_zero=False):
     return [m, S, gp.X, gp.beta, gp.hyp, gp.iK_stacked()], rng
 
 
-def _eval(backend, vals, latent, weights, outputs="all", upper=False):
-    """Weighted sum of the chosen outputs and its gradient w.r.t. every input."""
+def _eval(backend, vals, latent, weights, outputs="all", upper=False, wrt=NAMES):
+    """Weighted sum of the chosen outputs and its gradient w.r.t. the inputs ``wrt``."""
     N, D = vals[2].shape
     E = vals[3].shape[1]
     syms = [ca.MX.sym(n, *np.atleast_2d(v).shape if v.ndim > 1 else (v.size,))
@@ -51,8 +51,8 @@ def _eval(backend, vals, latent, weights, outputs="all", upper=False):
     out = ca.vertcat(*keep.values())
     wts = ca.DM(weights[: out.shape[0]])
     J = ca.dot(wts, out)
-    f = ca.Function("f", syms, [ca.vertcat(M, ca.vec(Sy), ca.vec(C)),
-                                *[ca.gradient(J, s) for s in syms]])
+    grads = [ca.gradient(J, s) for n, s in zip(NAMES, syms, strict=True) if n in wrt]
+    f = ca.Function("f", syms, [ca.vertcat(M, ca.vec(Sy), ca.vec(C)), *grads])
     res = f(*vals)
     return np.array(res[0]).ravel(), [np.array(r) for r in res[1:]]
 
@@ -145,14 +145,7 @@ def test_block_gradient_in_m_and_S_alone(N, D, E, latent):
     the same gradients as the graph's."""
     vals, rng = _problem(N + 2 * D + E, N, D, E)
     w = rng.standard_normal(E + E * E + D * E)
-    g = {}
-    for backend in ("graph", "compiled"):
-        syms = [ca.MX.sym(n, *np.atleast_2d(v).shape if v.ndim > 1 else (v.size,))
-                for n, v in zip(NAMES, vals, strict=True)]
-        M, Sy, C = gp_moments_expr(*syms[:5], syms[5] if latent else None, backend=backend)
-        J = ca.dot(ca.DM(w), ca.vertcat(M, ca.vec(Sy), ca.vec(C)))
-        f = ca.Function("f", syms, [ca.gradient(J, syms[0]), ca.gradient(J, syms[1])])
-        g[backend] = [np.array(r) for r in f(*vals)]
+    g = {b: _eval(b, vals, latent, w, wrt=("m", "S"))[1] for b in ("graph", "compiled")}
     for name, a, b in zip(("m", "S"), g["compiled"], g["graph"], strict=True):
         assert np.linalg.norm(b) > 0
         assert rel_err(a, b) < 1e-11, name
