@@ -32,6 +32,16 @@ def int_at_least(name: str, lo: int = 1):
     return parse
 
 
+def unit_open(name: str):
+    """Type: a number in (0, 1)."""
+    def parse(text):
+        v = finite(name)(text)
+        if not 0 < v < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be in (0, 1), got {text!r}")
+        return v
+    return parse
+
+
 def constraint_spec(text: str):
     """Type of --constraint: STATE:LO:HI (STATE a state name or an index of the ODE state)
     -> (state, lo, hi); whether STATE exists is checked against the system later."""

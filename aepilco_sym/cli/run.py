@@ -22,7 +22,7 @@ from ..problems import PROBLEMS, load_problem
 from ..runs import folder
 from ..runs.evaluate import EVAL
 from ..runs.runner import run_to_folder
-from .args import constraint_spec, finite, int_at_least, risk, share
+from .args import constraint_spec, finite, int_at_least, risk, share, unit_open
 from .env import env_source
 
 #: Options a resumed run may change: they only say when the run ends.
@@ -35,7 +35,8 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "gp_stop_rtol", "fitc_ramp",
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
             "stuck_trials", "stuck_rtol", "stuck_explore", "stuck_explore_once",
-            "noisy_input", "start_mixture", "start_mixture_when", "feasible_polish")
+            "noisy_input", "start_mixture", "start_mixture_when", "feasible_polish",
+            "mc_check", "mc_share")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -173,6 +174,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      help="ipopt: restore a penalty-search point outside the bounds by IPOPT "
                      "itself (default: first carry it inside by penalty searches with a "
                      "growing weight)")
+    run.add_argument("--mc-check", type=int_at_least("--mc-check", 0), metavar="N",
+                     help="with constraints: after each search, run its policy N times "
+                     "through the GP model and search again with a 4x smaller risk (up to 3 "
+                     "times) while more than --mc-share of them leave a bound (default 0: "
+                     "off; 1000 resolves a share of 0.01)")
+    run.add_argument("--mc-share", type=unit_open("--mc-share"), metavar="Q",
+                     help="--mc-check: the share of the GP rollouts allowed to leave a bound "
+                     "(default 0.01)")
     run.add_argument("--out", type=Path, default=None,
                      help="run folder (default runs/SYSTEM-METHOD-seedS); rerunning into it "
                      "continues after the last finished trial")

@@ -1,4 +1,4 @@
-"""Settings of a learning run (``LearnerConfig``) and what counts as success (``SuccessRule``).
+"""Settings of a learning run (``LearnerConfig``; what counts as success: records.SuccessRule).
 
 The system itself is not a setting: ``learn(problem, config)`` takes the Problem object, and a
 run folder stores where the problem came from beside the config (runs/folder.py).
@@ -10,8 +10,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 
-import numpy as np
-
 from ..gp.settings import GPTrainSettings
 from ..objective.constraints import CONSTRAINT_FORMS, risk_z
 from ..objective.numeric import RUNTIME_BACKENDS
@@ -22,7 +20,7 @@ from ..problems.base import Problem
 from ..problems.constraints import ConstraintSet, canonical_spec
 from ..util.validate import finite_scalar, integer
 from .optimizer import METHODS as OPTIMIZERS
-from .records import TrialRecord, trials_to_success
+from .records import SuccessRule, TrialRecord, trials_to_success
 
 METHODS = ("pilco", "aepilco")
 #: When the start mixture applies (LearnerConfig.start_mixture_when).
@@ -39,24 +37,6 @@ ABSENT = {"noisy_input": False, "stuck_trials": None, "fitc_ramp": False, "start
           "start_mixture_when": "solved", "feasible_polish": False}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
-
-
-@dataclass(frozen=True)
-class SuccessRule:
-    """A trial succeeds when the real (noise-free) cost is below ``threshold`` at each of the
-    last ``hold_steps`` steps of its rollout (the paper: reach the target, hold >= 10 steps)."""
-
-    threshold: float = 0.1
-    hold_steps: int = 10
-
-    def __post_init__(self):
-        if not (math.isfinite(self.threshold) and self.threshold > 0):
-            raise ValueError(f"success threshold must be a positive number, got {self.threshold}")
-        integer(self.hold_steps, "hold_steps")
-
-    def __call__(self, real_cost: np.ndarray) -> bool:
-        tail = np.asarray(real_cost)[-self.hold_steps:]
-        return bool(len(tail) == self.hold_steps and np.all(tail < self.threshold))
 
 
 @dataclass(frozen=True)
@@ -205,6 +185,14 @@ class LearnerConfig:
     feasible_polish: bool = True
     """IPOPT: carry a penalty point outside the bounds inside before IPOPT (constrained.polish),
     not by IPOPT's restoration (False: as before 2026-12-21; older folders read so)."""
+    mc_check: int = 0
+    """With chance constraints: after each search, this many closed-loop rollouts through the
+    trial's GP (learning/gp_monte_carlo.py); while more than ``mc_share`` of them leave a
+    bound, search again from the policy found with the per-step risk divided by 4, at most 3
+    times (learning/mc_check.py). Moment matching's one Gaussian per step understates the
+    tails that real violations come from; the samples do not. 0 = off."""
+    mc_share: float = 0.01
+    """The share of the Monte Carlo rollouts allowed to leave a bound (``mc_check``)."""
 
     def __post_init__(self):
         for name, allowed in (("method", METHODS), ("optimizer", OPTIMIZERS),
@@ -291,6 +279,9 @@ class LearnerConfig:
             raise ValueError("c_objective: the generated C objective has no constraints")
         if self.start_mixture is not None:
             check_share(self.start_mixture)
+        integer(self.mc_check, "mc_check", 0)
+        if not 0 < finite_scalar(self.mc_share, "mc_share") < 1:
+            raise ValueError(f"mc_share must be in (0, 1), got {self.mc_share}")
 
     def constraint_set(self, problem: Problem) -> ConstraintSet | None:
         """The run's constraints resolved against ``problem`` (None when there are none);

@@ -17,7 +17,9 @@ every search of a run that is stuck: its last few trials failed and barely lower
 With chance constraints (LearnerConfig.constraints, or the system's own) every policy search
 keeps the predicted states within their bounds (IPOPT: as constraints; the BFGS searches: as
 the penalty rho P), and every record holds the predicted margins of the policy kept and the
-real violations of its rollouts (the random rollouts' too: they are not constrained).
+real violations of its rollouts (the random rollouts' too: they are not constrained). With
+LearnerConfig.mc_check, rollouts through the GP check each search's policy and tighten the
+per-step risk while too many of them leave a bound (learning/mc_check.py).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from ..policy.make import actions, make_policy
 from ..problems.base import Problem
 from .auto_alpha import auto_alpha
 from .config import LearnerConfig
+from .mc_check import mc_checked
 from .optimizer import optimize_policy
 from .records import TrialRecord, band_exits, rollout_violations
 
@@ -106,6 +109,12 @@ def explores(history: Sequence[TrialRecord], config: LearnerConfig) -> bool:
     return explored or stuck(history, config)
 
 
+def _search_kw(config: LearnerConfig, k: int, cb) -> dict:
+    """optimize_policy's settings for trial k's searches."""
+    return {"method": config.optimizer, "max_iter": config.search_budget(k),
+            "stall": config.stall(), "callback": cb, "feasible_polish": config.feasible_polish}
+
+
 def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, cb,
             is_stuck: bool = False):
     """Trial k's policy search from theta0. When it lowers J not at all and
@@ -115,8 +124,7 @@ def _search(obj, theta0: np.ndarray, config: LearnerConfig, p: Problem, k: int, 
     second search, and a feasible result beats an infeasible one before J is compared. The
     result's J0 stays the warm start's; evaluations and iterations are those of both
     searches."""
-    kw = {"method": config.optimizer, "max_iter": config.search_budget(k),
-          "stall": config.stall(), "callback": cb, "feasible_polish": config.feasible_polish}
+    kw = _search_kw(config, k, cb)
     res = optimize_policy(obj, theta0, **kw)
     ipopt = config.optimizer == "ipopt"
     flat = config.fresh_start and not ipopt and not res.J < res.J0 - NO_PROGRESS * abs(res.J0)
@@ -239,6 +247,11 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
             obj = CompiledObjective(obj)
         cb = None if progress is None else (lambda n, J, best, k=k: progress(k, n, best))
         res = _search(obj, theta0, config, p, k, cb, not explore and stuck(history, config))
+        checked = mc_checked(res, obj, config.mc_check, config.mc_share,  # tails: mc_check.py
+                             lambda o, th, k=k, cb=cb: optimize_policy(
+                                 o, th, **_search_kw(config, k, cb)),
+                             np.random.default_rng([config.seed, k, 2]))
+        res, obj = checked.result, checked.objective
         t_opt = time.perf_counter() - t
         theta = res.theta
         parts = obj.breakdown(theta)
@@ -260,7 +273,9 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
                           J_cost=parts["cost"], J_explore=parts["explore"],
                           pred_info=parts["info"], start_mixture=mix,
                           **_constraint_fields(parts, res),
-                          **_violation_fields(cons, p, [roll], parts, config.risk))
+                          mc_outside=checked.share,
+                          mc_risk=None if checked.share is None else checked.risk,
+                          **_violation_fields(cons, p, [roll], parts, checked.risk))
         rollouts.append(roll)
         history.append(rec)
         log.info("trial %d: N=%d J=%.3f success=%s", k, len(X), res.J, rec.success)

@@ -1,5 +1,5 @@
-"""What a learning run produces: one ``TrialRecord`` per finished trial, and the run's
-trials to success read off them."""
+"""What a learning run produces: one ``TrialRecord`` per finished trial, what counts as a
+trial's success (``SuccessRule``), and the run's trials to success read off them."""
 
 from __future__ import annotations
 
@@ -10,6 +10,25 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..plant import Rollout
+from ..util.validate import integer
+
+
+@dataclass(frozen=True)
+class SuccessRule:
+    """A trial succeeds when the real (noise-free) cost is below ``threshold`` at each of the
+    last ``hold_steps`` steps of its rollout (the paper: reach the target, hold >= 10 steps)."""
+
+    threshold: float = 0.1
+    hold_steps: int = 10
+
+    def __post_init__(self):
+        if not (math.isfinite(self.threshold) and self.threshold > 0):
+            raise ValueError(f"success threshold must be a positive number, got {self.threshold}")
+        integer(self.hold_steps, "hold_steps")
+
+    def __call__(self, real_cost: np.ndarray) -> bool:
+        tail = np.asarray(real_cost)[-self.hold_steps:]
+        return bool(len(tail) == self.hold_steps and np.all(tail < self.threshold))
 
 
 @dataclass
@@ -60,6 +79,9 @@ class TrialRecord:
     # none, in the constrained quantity's units
     real_band_exits: np.ndarray | None = None  # (ncon,) steps t = 1..H whose true s_t left
     # the predicted band mean_t +- z std_t (band_exits): about risk H if the model is calibrated
+    mc_outside: float | None = None  # LearnerConfig.mc_check: the kept policy's share of
+    # rollouts through the GP leaving a bound (learning/mc_check.py); None without the check
+    mc_risk: float | None = None  # the per-step risk of the search that found it
 
     def summary(self) -> dict:
         """JSON-friendly scalars and the (H,) vectors (no rollouts, GP or policy): one line of

@@ -18,8 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..learning.config import SuccessRule
-from ..learning.records import rollout_violations
+from ..learning.records import SuccessRule, rollout_violations
 from ..plant import Collect, simulator
 from ..policy.make import actions
 from ..problems.base import Problem

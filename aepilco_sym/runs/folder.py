@@ -289,7 +289,7 @@ def save_trial(out: Path, rec: TrialRecord) -> None:
 CONSTRAINT_ARRAYS = ("pred_margin", "pred_con_mean", "pred_con_std", "real_violations",
                      "real_violation_max", "real_band_exits")
 #: its scalars, kept in trials.jsonl only
-CONSTRAINT_SCALARS = ("penalty", "opt_feasible", "opt_restored")
+CONSTRAINT_SCALARS = ("penalty", "opt_feasible", "opt_restored", "mc_outside", "mc_risk")
 
 
 def trial_lines(out: Path) -> list[str]:

@@ -1,0 +1,79 @@
+"""The post-search Monte Carlo check of the chance constraints (LearnerConfig.mc_check).
+
+The constraints hold moment matching's one Gaussian per step inside the bounds, and that
+Gaussian understates the tails of a swing-up, whose closed loop is bimodal when the policy
+fails from a few starts. Rollouts through the trial's own GP (learning/gp_monte_carlo.py)
+see those tails: over the 92 constrained cart-pole trials of
+bench/results/constraints-0.35-risk0.01 (per-step risk 0.01), 4 real rollouts left the track
+where the samples' share outside averaged 3.5 %, and none of the 40 trials whose share was
+below 2 % left it (bench/results/constraints-calibration/).
+
+So after a trial's search the learner samples its policy's closed loop; while more than
+``mc_share`` of the ``mc_check`` rollouts leave a bound, it searches again, warm-started from
+the policy found, with the per-step risk divided by RISK_STEP (a larger z, so a wider band
+inside the bounds), at most ROUNDS times. It keeps the first policy within the share, else
+the one with the lowest share (a feasible one first). The policy inputs' noise is the one
+the objective assumes (sn^2 / 2 per state with noisy_input, else none).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .gp_monte_carlo import gp_rollouts, outside_shares
+
+ROUNDS = 3  # re-searches at most
+RISK_STEP = 4.0  # the per-step risk's divisor per re-search
+
+
+@dataclass
+class MCChecked:
+    """What the check kept: the search result (evaluations, iterations and history of every
+    search made), its objective and per-step risk, and its Monte Carlo share outside (None:
+    no check)."""
+
+    result: object  # optimizer.OptimResult
+    objective: object  # objective.numeric.Objective
+    risk: float
+    share: float | None
+
+
+def mc_share(objective, theta, n: int, rng: np.random.Generator) -> float:
+    """The share of n rollouts through the objective's GP under theta that leave one of its
+    constraints at some step."""
+    gp = objective.gp
+    sd = np.sqrt(np.exp(2 * gp.hyp[gp.D + 1]) / 2) if objective.noisy_input else 0.0
+    xs = gp_rollouts(objective.problem, gp, objective.policy, theta, n, rng, obs_noise_std=sd)
+    return outside_shares(objective.constraints, objective.problem, xs)[1]
+
+
+def mc_checked(result, objective, n: int, share: float, search: Callable,
+               rng: np.random.Generator) -> MCChecked:
+    """The check (module docstring) of ``result``, found on ``objective``, with n rollouts
+    (0 or no constraints: no check) allowed ``share`` outside; ``search(objective, theta0)``
+    makes the re-searches."""
+    if not n or objective.constraints is None:
+        return MCChecked(result, objective, objective.risk, None)
+    tried = []
+    for r in range(ROUNDS + 1):
+        if r:
+            objective = replace(objective, risk=objective.risk / RISK_STEP)
+            result = search(objective, result.theta)
+        tried.append(MCChecked(result, objective, objective.risk,
+                               mc_share(objective, result.theta, n, rng)))
+        if tried[-1].share <= share:
+            break
+    kept = tried[-1] if tried[-1].share <= share else min(
+        tried, key=lambda t: (not t.result.feasible, t.share, t.result.J))
+    res = kept.result
+    note = (f"MC check: {kept.share:.3g} of {n} rollouts outside at per-step risk "
+            f"{kept.risk:.3g}, {len(tried) - 1} re-search(es)")
+    total = replace(res, status=f"{res.status} ({note})", J0=tried[0].result.J0,
+                    n_iter=sum(t.result.n_iter for t in tried),
+                    n_eval=sum(t.result.n_eval for t in tried),
+                    n_failed=sum(t.result.n_failed for t in tried),
+                    history=[J for t in tried for J in t.result.history])
+    return replace(kept, result=total)
