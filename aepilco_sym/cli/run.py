@@ -267,15 +267,17 @@ def _summary_line(rec: TrialRecord) -> str:
 
 
 def _constraint_text(rec: TrialRecord) -> str:
-    """' | margin M, outside K, off band B' of a constrained trial: the smallest predicted
-    margin, the real steps outside the bounds and those outside the predicted band (the
-    model's calibration, records.band_exits); '' otherwise."""
+    """' | margin M, outside K, off band B[, MC Q at EPS]' of a constrained trial: the smallest
+    predicted margin, the real steps outside the bounds, those outside the predicted band (the
+    model's calibration, records.band_exits) and with --mc-check the GP rollouts' share
+    outside at the per-step risk kept; '' otherwise."""
     if rec.real_violations is None:
         return ""
     margin = "" if rec.pred_margin is None else f"margin {np.min(rec.pred_margin):+.3f}, "
     band = "" if rec.real_band_exits is None else \
         f", off band {int(np.sum(rec.real_band_exits))}"
-    return f" | {margin}outside {int(np.sum(rec.real_violations))}{band}"
+    mc = "" if rec.mc_outside is None else f", MC {rec.mc_outside:.3f} at {rec.mc_risk:.3g}"
+    return f" | {margin}outside {int(np.sum(rec.real_violations))}{band}{mc}"
 
 
 def final_summary(records: list[TrialRecord], dt: float) -> str:

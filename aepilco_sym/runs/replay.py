@@ -40,7 +40,8 @@ class TrialReplay:
         """Repeat trial k's policy search (the run's optimizer, trial k's budget and the stall
         rule); keyword arguments of optimize_policy override them, e.g. method="lbfgsb".
         A trial whose search made no progress and was repeated from a fresh policy (its
-        status says so) replays the first search only."""
+        status says so) replays the first search only, and so does a trial whose Monte
+        Carlo check searched again (LearnerConfig.mc_check; its status says so too)."""
         cfg = self.config
         kw = {"method": cfg.optimizer, "max_iter": cfg.search_budget(self.record.trial),
               "stall": cfg.stall(), "feasible_polish": cfg.feasible_polish}

@@ -8,9 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from aepilco_sym.cli.run import _constraint_text
 from aepilco_sym.learning import LearnerConfig, learn, mc_check
 from aepilco_sym.learning.optimizer import OptimResult
 from aepilco_sym.problems import CARTPOLE
+from aepilco_sym.runs import folder, runner
 
 
 @dataclass
@@ -75,17 +77,21 @@ def test_no_check_without_samples_or_constraints():
         assert out.result is first and out.share is None
 
 
-def test_a_constrained_run_records_the_check():
+def test_a_constrained_run_records_the_check(tmp_path):
     cfg = LearnerConfig(trials=1, max_iter=3, n_centres=5, constraints=(("x", -0.2, 0.2),),
                         mc_check=200, mc_share=0.001)  # the penalty search: cheap
-    rec = list(learn(CARTPOLE, cfg))[-1]
+    rec = runner.run_to_folder(CARTPOLE, cfg, tmp_path / "run", plots=False)[-1]
     assert 0 <= rec.mc_outside <= 1
     rounds = round(np.log(cfg.risk / rec.mc_risk) / np.log(mc_check.RISK_STEP))
     assert rec.mc_risk == pytest.approx(cfg.risk / mc_check.RISK_STEP ** rounds)
     assert 0 <= rounds <= mc_check.ROUNDS and "MC check" in rec.opt_status
     assert rounds == mc_check.ROUNDS or rec.mc_outside <= cfg.mc_share
+    back = folder.load_trials(tmp_path / "run", arrays=False)[-1]  # trials.jsonl says it too
+    assert (back.mc_outside, back.mc_risk) == (rec.mc_outside, rec.mc_risk)
+    assert f"MC {rec.mc_outside:.3f} at" in _constraint_text(rec)  # aepilco run's line
     plain = list(learn(CARTPOLE, LearnerConfig(**{**cfg.to_dict(), "mc_check": 0})))[-1]
     assert plain.mc_outside is None and plain.mc_risk is None
+    assert "MC" not in _constraint_text(plain)
     if rounds == 0:
         assert rec.J == plain.J
 
