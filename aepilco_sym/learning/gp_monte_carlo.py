@@ -8,12 +8,12 @@ bimodal closed loop, and that Gaussian puts almost no mass on the failures
     x_0 ~ N(m0, S0);  u_t = pi(x_t + e_t), e_t ~ N(0, obs_noise_std^2 I);
     x_{t+1} = x_t + f_t,  f_t ~ N(mu(z_t), var(z_t) [+ sn^2]),  z_t = (inputs of x_t, u_t),
 
-with mu, var the GP's posterior at the deterministic input z_t (paper Eq. 3), drawn
-independently per step and output. Moment matching (paper Eqs 7-10) makes the same
-independence assumption across steps; it differs only by replacing each step's state
-distribution with a Gaussian. Without ``noise`` the draws are of the latent f, as the
-moment-matched prediction (which carries no observation noise); with it, of the GP's
-observed differences.
+with mu, var the GP's posterior at the deterministic input z_t (paper Eq. 7), drawn
+independently per step and output. Moment matching (Deisenroth et al. 2015;
+blocks/gp_moments.py) makes the same independence assumption across steps; it differs only
+by replacing each step's state distribution with a Gaussian. Without ``noise`` the draws
+are of the latent f, as the moment-matched prediction (which carries no observation noise);
+with it, of the GP's observed differences.
 """
 
 from __future__ import annotations

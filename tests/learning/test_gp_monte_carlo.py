@@ -1,7 +1,7 @@
 """Monte Carlo through the GP (learning/gp_monte_carlo.py) against moment matching where that
 is exact to the test's precision: a constant action (the RBF policy with zero targets), so
 the state stays Gaussian up to the mild trig augmentation of a 0.1 rad start spread. Then the
-sampled mean and variance of x_1..x_3 are moment matching's (paper Eqs 7-10) to within
+sampled mean and variance of x_1..x_3 are moment matching's (blocks/gp_moments.py) to within
 Monte Carlo error; the GP's noise adds sn^2 to the first step's variance; and the shares
 outside the bounds count what they say."""
 
