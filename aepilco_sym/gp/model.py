@@ -49,6 +49,11 @@ class GaussianProcess:
     def N(self) -> int:
         return self.X.shape[0]
 
+    @property
+    def noise_variances(self) -> np.ndarray:
+        """sn_a^2 (E,), the noise variance of each output."""
+        return np.exp(2 * np.asarray(self.hyp)[self.D + 1])
+
     def iK_stacked(self) -> np.ndarray:
         """iK as (N, N*E), the blocks side by side (the layout of the graphs' iK input)."""
         return np.concatenate(list(self.iK), axis=1)

@@ -42,7 +42,7 @@ def gp_rollouts(problem: Problem, gp, policy, theta, n: int, rng: np.random.Gene
     D0 = problem.n_state
     if gp.E != D0:
         raise ValueError(f"the GP has {gp.E} outputs, {problem.name!r} {D0} states")
-    sn2 = np.exp(2 * np.asarray(gp.hyp)[gp.D + 1]) if noise else 0.0  # (E,) noise variances
+    sn2 = gp.noise_variances if noise else 0.0
     out = np.empty((n, H + 1, D0))
     out[:, 0] = rng.multivariate_normal(problem.m0, problem.S0, size=n)
     for t in range(H):

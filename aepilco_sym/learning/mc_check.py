@@ -32,20 +32,23 @@ RISK_STEP = 4.0  # the per-step risk's divisor per re-search
 @dataclass
 class MCChecked:
     """What the check kept: the search result (evaluations, iterations and history of every
-    search made), its objective and per-step risk, and its Monte Carlo share outside (None:
-    no check)."""
+    search made), its objective, and its Monte Carlo share outside (None: no check)."""
 
     result: object  # optimizer.OptimResult
     objective: object  # objective.numeric.Objective
-    risk: float
     share: float | None
+
+    @property
+    def risk(self) -> float:
+        """The per-step risk of the search that found the policy (its objective's)."""
+        return self.objective.risk
 
 
 def mc_share(objective, theta, n: int, rng: np.random.Generator) -> float:
     """The share of n rollouts through the objective's GP under theta that leave one of its
     constraints at some step."""
     gp = objective.gp
-    sd = np.sqrt(np.exp(2 * gp.hyp[gp.D + 1]) / 2) if objective.noisy_input else 0.0
+    sd = np.sqrt(gp.noise_variances / 2) if objective.noisy_input else 0.0
     xs = gp_rollouts(objective.problem, gp, objective.policy, theta, n, rng, obs_noise_std=sd)
     return outside_shares(objective.constraints, objective.problem, xs)[1]
 
@@ -56,14 +59,13 @@ def mc_checked(result, objective, n: int, share: float, search: Callable,
     (0 or no constraints: no check) allowed ``share`` outside; ``search(objective, theta0)``
     makes the re-searches."""
     if not n or objective.constraints is None:
-        return MCChecked(result, objective, objective.risk, None)
+        return MCChecked(result, objective, None)
     tried = []
     for r in range(ROUNDS + 1):
         if r:
             objective = replace(objective, risk=objective.risk / RISK_STEP)
             result = search(objective, result.theta)
-        tried.append(MCChecked(result, objective, objective.risk,
-                               mc_share(objective, result.theta, n, rng)))
+        tried.append(MCChecked(result, objective, mc_share(objective, result.theta, n, rng)))
         if tried[-1].share <= share:
             break
     kept = tried[-1] if tried[-1].share <= share else min(

@@ -48,6 +48,18 @@ class TrialReplay:
         return optimize_policy(self.objective, self.start, **(kw | changes))
 
 
+def trial_gp(problem: Problem, records, trial: int, config: LearnerConfig):
+    """Trial ``trial``'s GP from a run's records (with their rollouts): its data are the
+    rollouts of the trials before it, its hyperparameters (and FITC inducing inputs) the
+    record's, so nothing is trained."""
+    rec = records[trial]
+    X, Y = data_from_rollouts(problem, [r for prev in records[:trial] for r in prev.rollouts])
+    if rec.Xu is not None:
+        return fitc_from_hyp(X, Y, rec.Xu, rec.hyp,
+                             GPTrainSettings(max_iter=config.fitc_max_iter))
+    return gp_from_hyp(X, Y, rec.hyp)
+
+
 def replay_trial(out: Path, trial: int, problem: Problem | None = None) -> TrialReplay:
     """The objective of controlled trial ``trial`` (>= 1) of the run saved in ``out``.
 
@@ -62,11 +74,7 @@ def replay_trial(out: Path, trial: int, problem: Problem | None = None) -> Trial
         raise ValueError(f"trial must be one of the finished controlled trials "
                          f"{done[1:]} of {out}, got {trial!r}")
     rec = recs[trial]
-    X, Y = data_from_rollouts(p, [r for prev in recs[:trial] for r in prev.rollouts])
-    if rec.Xu is not None:
-        gp = fitc_from_hyp(X, Y, rec.Xu, rec.hyp, GPTrainSettings(max_iter=cfg.fitc_max_iter))
-    else:
-        gp = gp_from_hyp(X, Y, rec.hyp)
+    gp = trial_gp(p, recs, trial, cfg)
     obj = make_objective(p, None, None, gp=gp, alpha=rec.alpha, seed=cfg.seed,
                          literal_sign=cfg.literal_sign, backend=cfg.backend,
                          policy=make_policy(p, cfg.policy, cfg.n_centres),

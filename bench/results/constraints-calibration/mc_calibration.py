@@ -4,7 +4,7 @@
 
 For every controlled trial of the constrained runs in each DIR (run folders with their .npz
 files, e.g. bench/results/constraints-0.35-risk0.01), the trial's own GP (rebuilt from its
-saved hyperparameters, as runs.replay does) and the policy it ran: the share of n rollouts
+saved hyperparameters: runs.replay.trial_gp) and the policy it ran: the share of n rollouts
 through the GP (learning.gp_monte_carlo, latent f, and f with the GP's noise) that leave the
 track at some step, beside what that trial's real rollout did. Prints a line per trial and
 the real violation rate per band of the Monte Carlo share; with a run's eval.json, also the
@@ -19,22 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from aepilco_sym.gp.model import fitc_from_hyp, gp_from_hyp
-from aepilco_sym.gp.settings import GPTrainSettings
 from aepilco_sym.learning.gp_monte_carlo import gp_rollouts, outside_shares
-from aepilco_sym.learning.loop import data_from_rollouts
 from aepilco_sym.policy.make import make_policy
 from aepilco_sym.runs.folder import load_trials, read_run
+from aepilco_sym.runs.replay import trial_gp
 
 BANDS = (0.0, 0.02, 0.05, 0.1, 0.2, 1.01)
-
-
-def trial_gp(p, recs, k, cfg):
-    X, Y = data_from_rollouts(p, [r for prev in recs[:k] for r in prev.rollouts])
-    rec = recs[k]
-    if rec.Xu is not None:
-        return fitc_from_hyp(X, Y, rec.Xu, rec.hyp, GPTrainSettings(max_iter=cfg.fitc_max_iter))
-    return gp_from_hyp(X, Y, rec.hyp)
 
 
 def main():
