@@ -14,6 +14,13 @@ the policy found, with the per-step risk divided by RISK_STEP (a larger z, so a 
 inside the bounds), at most ROUNDS times. It keeps the first policy within the share, else
 the one with the lowest share (a feasible one first). The policy inputs' noise is the one
 the objective assumes (sn^2 / 2 per state with noisy_input, else none).
+
+A wider band can also be met by giving up the task: in that benchmark's Monte Carlo arm two
+swing-ups (J 11 and 19) became the hanging pole (J 40, H = 40) after three tightenings. So a
+re-search whose J exceeds the first search's by more than J_MARGIN * H is rejected and the
+tightening stops there; the policies before it compete as above. The replays of
+constraints-calibration/tighten_replay.py raised J by at most 4.5 (0.11 H) where the share
+fell, and the two collapses by 21 and 29.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from .gp_monte_carlo import gp_rollouts, outside_shares
 
 ROUNDS = 3  # re-searches at most
 RISK_STEP = 4.0  # the per-step risk's divisor per re-search
+J_MARGIN = 0.15  # a re-search may raise J by this much per step of the horizon
 
 
 @dataclass
@@ -60,22 +68,29 @@ def mc_checked(result, objective, n: int, share: float, search: Callable,
     makes the re-searches."""
     if not n or objective.constraints is None:
         return MCChecked(result, objective, None)
-    tried = []
+    tried, rejected = [], None
     for r in range(ROUNDS + 1):
         if r:
             objective = replace(objective, risk=objective.risk / RISK_STEP)
             result = search(objective, result.theta)
+            if result.J > tried[0].result.J + J_MARGIN * objective.H:
+                rejected = result
+                break
         tried.append(MCChecked(result, objective, mc_share(objective, result.theta, n, rng)))
         if tried[-1].share <= share:
             break
     kept = tried[-1] if tried[-1].share <= share else min(
         tried, key=lambda t: (not t.result.feasible, t.share, t.result.J))
+    searches = [t.result for t in tried] + ([] if rejected is None else [rejected])
     res = kept.result
     note = (f"MC check: {kept.share:.3g} of {n} rollouts outside at per-step risk "
-            f"{kept.risk:.3g}, {len(tried) - 1} re-search(es)")
-    total = replace(res, status=f"{res.status} ({note})", J0=tried[0].result.J0,
-                    n_iter=sum(t.result.n_iter for t in tried),
-                    n_eval=sum(t.result.n_eval for t in tried),
-                    n_failed=sum(t.result.n_failed for t in tried),
-                    history=[J for t in tried for J in t.result.history])
+            f"{kept.risk:.3g}, {len(searches) - 1} re-search(es)")
+    if rejected is not None:
+        note += (f"; the last, at risk {objective.risk:.3g}, rejected: J {rejected.J:.4g} > "
+                 f"{tried[0].result.J:.4g} + {J_MARGIN} H")
+    total = replace(res, status=f"{res.status} ({note})", J0=searches[0].J0,
+                    n_iter=sum(s.n_iter for s in searches),
+                    n_eval=sum(s.n_eval for s in searches),
+                    n_failed=sum(s.n_failed for s in searches),
+                    history=[J for s in searches for J in s.history])
     return replace(kept, result=total)

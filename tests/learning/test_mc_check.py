@@ -17,20 +17,23 @@ from aepilco_sym.runs import folder, runner
 
 @dataclass
 class Stand:
-    """What mc_checked reads of an objective: its risk and constraints (share: ``shares``)."""
+    """What mc_checked reads of an objective: its risk, constraints and horizon (share:
+    ``shares``)."""
 
     risk: float
     constraints: object = "track"
+    H: int = 40
 
 
-def _run(shares: dict, risk=0.01, allowed=0.01, feasible=lambda r: True):
-    """mc_checked with the share at each risk from ``shares`` and a search that returns
-    J = 10 + risk's round and 5 evaluations."""
+def _run(shares: dict, risk=0.01, allowed=0.01, feasible=lambda r: True,
+         J=lambda k: 10.0 + k):
+    """mc_checked with the share at each risk from ``shares`` and a search whose k-th call
+    returns J(k) (default 10 + k) after 5 evaluations."""
     calls = []
 
     def search(obj, theta0):
         calls.append((obj.risk, theta0.copy()))
-        return OptimResult(theta0 + 1, 10.0 + len(calls), [1.0] * 5, "ok", n_iter=2, n_eval=5,
+        return OptimResult(theta0 + 1, J(len(calls)), [1.0] * 5, "ok", n_iter=2, n_eval=5,
                            J0=99.0, feasible=feasible(obj.risk))
 
     first = OptimResult(np.zeros(2), 10.0, [1.0] * 5, "ok", n_iter=2, n_eval=5, J0=20.0,
@@ -68,6 +71,20 @@ def test_without_success_the_lowest_share_among_feasible_policies_is_kept():
     assert len(calls) == mc_check.ROUNDS  # then it stops
     assert out.risk == 0.0025 and out.share == 0.03  # 0.02 was found infeasible
     assert out.result.n_eval == 5 * (mc_check.ROUNDS + 1)
+
+
+def test_a_re_search_that_gives_up_the_task_is_rejected_and_ends_the_tightening():
+    margin = mc_check.J_MARGIN * 40  # 6 on this horizon
+    shares = {0.01: 0.2, 0.0025: 0.05, 0.000625: 0.0}
+    out, calls = _run(shares, J=lambda k: 10.0 + (margin - 0.01 if k == 1 else margin + 0.01))
+    assert len(calls) == 2  # no third: the second went past the margin
+    assert out.risk == 0.0025 and out.share == 0.05  # the rejected one's 0.0 not used
+    assert out.result.J == 10.0 + margin - 0.01
+    assert out.result.n_eval == 15  # the rejected search's work is counted
+    assert "the last, at risk 0.000625, rejected: J 16.01 > 10 + 0.15 H" in out.result.status
+    # a rejected first re-search keeps the first policy
+    out, calls = _run({0.01: 0.2}, J=lambda k: 40.0)
+    assert len(calls) == 1 and out.risk == 0.01 and out.share == 0.2 and out.result.J == 10.0
 
 
 def test_no_check_without_samples_or_constraints():
