@@ -6,8 +6,8 @@ Usage:
         [--methods ipopt bfgs-wp] [--trials 10] [--random-rollouts 1]
         [--stop-after-success 2] [--stuck-trials 3] [--stuck-explore F] [--no-noisy-input]
         [--no-polish] [--start-mixture LAM] [--start-mixture-when solved|always|last]
-        [--constraint-form step|smooth] [--mc-check N] [--mc-share Q] [--minutes 60]
-        [--eval-starts 100]
+        [--constraint-form step|smooth] [--mc-check N] [--mc-share Q] [--mc-margin M]
+        [--minutes 60] [--eval-starts 100]
         [--out bench/results/constraints] [--no-commit]
     python bench/bench_constraints.py report [--out bench/results/constraints]
     python bench/bench_constraints.py prefix --from DIR --out DIR2 [--stuck-trials 0]
@@ -89,7 +89,7 @@ def config(method: str, seed: int, a) -> LearnerConfig:
                          start_mixture=a.start_mixture,
                          start_mixture_when=a.start_mixture_when,
                          constraint_form=a.constraint_form, feasible_polish=a.polish,
-                         mc_check=a.mc_check, mc_share=a.mc_share)
+                         mc_check=a.mc_check, mc_share=a.mc_share, mc_margin=a.mc_margin)
 
 
 def commit(out: Path) -> None:
@@ -316,6 +316,9 @@ def main():
     run.add_argument("--mc-check", type=int, default=0, metavar="N",
                      help="the post-search Monte Carlo check with N GP rollouts (0: off)")
     run.add_argument("--mc-share", type=float, default=0.01, metavar="Q")
+    run.add_argument("--mc-margin", type=float, default=None, metavar="M",
+                     help="the check's J guard (LearnerConfig.mc_margin; default: none, as "
+                     "before 2026-12-21)")
     run.add_argument("--minutes", type=float, default=60.0)
     run.add_argument("--eval-starts", type=int, default=100,
                      help="a finished run's final policy is run from this many start states "

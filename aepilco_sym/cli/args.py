@@ -42,6 +42,16 @@ def unit_open(name: str):
     return parse
 
 
+def at_least_zero(name: str):
+    """Type: a finite number >= 0."""
+    def parse(text):
+        v = finite(name)(text)
+        if v < 0:
+            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {text!r}")
+        return v
+    return parse
+
+
 def constraint_spec(text: str):
     """Type of --constraint: STATE:LO:HI (STATE a state name or an index of the ODE state)
     -> (state, lo, hi); whether STATE exists is checked against the system later."""

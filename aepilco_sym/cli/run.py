@@ -22,7 +22,7 @@ from ..problems import PROBLEMS, load_problem
 from ..runs import folder
 from ..runs.evaluate import EVAL
 from ..runs.runner import run_to_folder
-from .args import constraint_spec, finite, int_at_least, risk, share, unit_open
+from .args import at_least_zero, constraint_spec, finite, int_at_least, risk, share, unit_open
 from .env import env_source
 
 #: Options a resumed run may change: they only say when the run ends.
@@ -36,7 +36,7 @@ SETTINGS = ("method", "alpha", "alpha_decay", "literal_sign", "exploration", "au
             "constraints", "risk", "constraint_form", "penalty_weight", "fresh_start",
             "stuck_trials", "stuck_rtol", "stuck_explore", "stuck_explore_once",
             "noisy_input", "start_mixture", "start_mixture_when", "feasible_polish",
-            "mc_check", "mc_share")
+            "mc_check", "mc_share", "mc_margin")
 SYSTEM_HELP = (f"a built-in system ({', '.join(PROBLEMS)}), or your own Problem as "
                "FILE.py:NAME or module:NAME (with --env: the Problem of a foreign "
                "environment; none for aepilco's own)")
@@ -182,6 +182,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--mc-share", type=unit_open("--mc-share"), metavar="Q",
                      help="--mc-check: the share of the GP rollouts allowed to leave a bound "
                      "(default 0.01)")
+    run.add_argument("--mc-margin", type=at_least_zero("--mc-margin"), metavar="M",
+                     help="--mc-check: reject a re-search whose J exceeds the first search's "
+                     "by more than M H, and stop tightening (default 0.15; a step's cost is "
+                     "at most 1, so 1 turns this off for PILCO)")
     run.add_argument("--out", type=Path, default=None,
                      help="run folder (default runs/SYSTEM-METHOD-seedS); rerunning into it "
                      "continues after the last finished trial")

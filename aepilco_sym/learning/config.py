@@ -34,7 +34,7 @@ RENAMED = {"kernel": "backend", "compiled": "c_objective"}
 #: Settings added, or whose default changed, after run folders were written without them: what
 #: a saved config that lacks one meant (from_dict).
 ABSENT = {"noisy_input": False, "stuck_trials": None, "fitc_ramp": False, "start_mixture": 0.0,
-          "start_mixture_when": "solved", "feasible_polish": False}
+          "start_mixture_when": "solved", "feasible_polish": False, "mc_margin": None}
 #: Values renamed since: setting -> {old value: new value}.
 RENAMED_VALUES = {"optimizer": {"bfgs": "lbfgsb"}}
 
@@ -193,6 +193,9 @@ class LearnerConfig:
     tails that real violations come from; the samples do not. 0 = off."""
     mc_share: float = 0.01
     """The share of the Monte Carlo rollouts allowed to leave a bound (``mc_check``)."""
+    mc_margin: float | None = 0.15
+    """``mc_check``: a re-search whose J exceeds the first search's by more than this times H
+    is rejected and ends the tightening (it gave up the task). None: no such guard."""
 
     def __post_init__(self):
         for name, allowed in (("method", METHODS), ("optimizer", OPTIMIZERS),
@@ -282,6 +285,8 @@ class LearnerConfig:
         integer(self.mc_check, "mc_check", 0)
         if not 0 < finite_scalar(self.mc_share, "mc_share") < 1:
             raise ValueError(f"mc_share must be in (0, 1), got {self.mc_share}")
+        if self.mc_margin is not None and not finite_scalar(self.mc_margin, "mc_margin") >= 0:
+            raise ValueError(f"mc_margin must be >= 0 or None, got {self.mc_margin}")
 
     def constraint_set(self, problem: Problem) -> ConstraintSet | None:
         """The run's constraints resolved against ``problem`` (None when there are none);

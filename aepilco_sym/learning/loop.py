@@ -250,7 +250,7 @@ def learn(problem: Problem, config: LearnerConfig, history: Sequence[TrialRecord
         checked = mc_checked(res, obj, config.mc_check, config.mc_share,  # tails: mc_check.py
                              lambda o, th, k=k, cb=cb: optimize_policy(
                                  o, th, **_search_kw(config, k, cb)),
-                             np.random.default_rng([config.seed, k, 2]))
+                             np.random.default_rng([config.seed, k, 2]), config.mc_margin)
         res, obj = checked.result, checked.objective
         t_opt = time.perf_counter() - t
         theta = res.theta

@@ -17,8 +17,9 @@ the objective assumes (sn^2 / 2 per state with noisy_input, else none).
 
 A wider band can also be met by giving up the task: in that benchmark's Monte Carlo arm two
 swing-ups (J 11 and 19) became the hanging pole (J 40, H = 40) after three tightenings. So a
-re-search whose J exceeds the first search's by more than J_MARGIN * H is rejected and the
-tightening stops there; the policies before it compete as above. The replays of
+re-search whose J exceeds the first search's by more than ``margin`` * H
+(LearnerConfig.mc_margin, 0.15) is rejected and the tightening stops there; the policies
+before it compete as above. The replays of
 constraints-calibration/tighten_replay.py raised J by at most 4.5 (0.11 H) where the share
 fell, and the two collapses by 21 and 29.
 """
@@ -34,7 +35,6 @@ from .gp_monte_carlo import gp_rollouts, outside_shares
 
 ROUNDS = 3  # re-searches at most
 RISK_STEP = 4.0  # the per-step risk's divisor per re-search
-J_MARGIN = 0.15  # a re-search may raise J by this much per step of the horizon
 
 
 @dataclass
@@ -62,10 +62,11 @@ def mc_share(objective, theta, n: int, rng: np.random.Generator) -> float:
 
 
 def mc_checked(result, objective, n: int, share: float, search: Callable,
-               rng: np.random.Generator) -> MCChecked:
+               rng: np.random.Generator, margin: float | None = 0.15) -> MCChecked:
     """The check (module docstring) of ``result``, found on ``objective``, with n rollouts
     (0 or no constraints: no check) allowed ``share`` outside; ``search(objective, theta0)``
-    makes the re-searches."""
+    makes the re-searches; a re-search's J may exceed the first's by ``margin`` * H (None:
+    by any amount)."""
     if not n or objective.constraints is None:
         return MCChecked(result, objective, None)
     tried, rejected = [], None
@@ -73,7 +74,7 @@ def mc_checked(result, objective, n: int, share: float, search: Callable,
         if r:
             objective = replace(objective, risk=objective.risk / RISK_STEP)
             result = search(objective, result.theta)
-            if result.J > tried[0].result.J + J_MARGIN * objective.H:
+            if margin is not None and result.J > tried[0].result.J + margin * objective.H:
                 rejected = result
                 break
         tried.append(MCChecked(result, objective, mc_share(objective, result.theta, n, rng)))
@@ -87,7 +88,7 @@ def mc_checked(result, objective, n: int, share: float, search: Callable,
             f"{kept.risk:.3g}, {len(searches) - 1} re-search(es)")
     if rejected is not None:
         note += (f"; the last, at risk {objective.risk:.3g}, rejected: J {rejected.J:.4g} > "
-                 f"{tried[0].result.J:.4g} + {J_MARGIN} H")
+                 f"{tried[0].result.J:.4g} + {margin:g} H")
     total = replace(res, status=f"{res.status} ({note})", J0=searches[0].J0,
                     n_iter=sum(s.n_iter for s in searches),
                     n_eval=sum(s.n_eval for s in searches),

@@ -66,6 +66,7 @@ def test_bad_arguments_exit_2(args, tmp_path, capsys):
     (["--constraint", "x:-0.2:0.2", "--risk", "0.7"], r"--risk must be in \(0, 0.5\)"),
     (["--constraint", "x:-0.2:0.2", "--mc-share", "1"], r"--mc-share must be in \(0, 1\), got '1'"),
     (["--constraint", "x:-0.2:0.2", "--mc-check", "-5"], "--mc-check must be >= 0, got -5"),
+    (["--constraint", "x:-0.2:0.2", "--mc-margin", "-1"], "--mc-margin must be >= 0, got '-1'"),
 ])
 def test_bad_constraints_name_the_value(args, message, tmp_path, capsys):
     assert run_cli(["run", "cartpole", *args, "--out", str(tmp_path / "x")]) == 2

@@ -26,7 +26,7 @@ class Stand:
 
 
 def _run(shares: dict, risk=0.01, allowed=0.01, feasible=lambda r: True,
-         J=lambda k: 10.0 + k):
+         J=lambda k: 10.0 + k, margin=0.15):
     """mc_checked with the share at each risk from ``shares`` and a search whose k-th call
     returns J(k) (default 10 + k) after 5 evaluations."""
     calls = []
@@ -42,7 +42,7 @@ def _run(shares: dict, risk=0.01, allowed=0.01, feasible=lambda r: True,
     mp.setattr(mc_check, "mc_share", lambda obj, th, n, rng: shares[obj.risk])
     try:
         out = mc_check.mc_checked(first, Stand(risk), 100, allowed, search,
-                                  np.random.default_rng(0))
+                                  np.random.default_rng(0), margin)
     finally:
         mp.undo()
     return out, calls
@@ -74,7 +74,7 @@ def test_without_success_the_lowest_share_among_feasible_policies_is_kept():
 
 
 def test_a_re_search_that_gives_up_the_task_is_rejected_and_ends_the_tightening():
-    margin = mc_check.J_MARGIN * 40  # 6 on this horizon
+    margin = 0.15 * 40  # 6 on this horizon
     shares = {0.01: 0.2, 0.0025: 0.05, 0.000625: 0.0}
     out, calls = _run(shares, J=lambda k: 10.0 + (margin - 0.01 if k == 1 else margin + 0.01))
     assert len(calls) == 2  # no third: the second went past the margin
@@ -85,6 +85,9 @@ def test_a_re_search_that_gives_up_the_task_is_rejected_and_ends_the_tightening(
     # a rejected first re-search keeps the first policy
     out, calls = _run({0.01: 0.2}, J=lambda k: 40.0)
     assert len(calls) == 1 and out.risk == 0.01 and out.share == 0.2 and out.result.J == 10.0
+    # without the guard (margin None) the collapse is kept, as before
+    out, calls = _run({0.01: 0.2, 0.0025: 0.0}, J=lambda k: 40.0, margin=None)
+    assert len(calls) == 1 and out.share == 0.0 and out.result.J == 40.0
 
 
 def test_no_check_without_samples_or_constraints():
@@ -109,13 +112,17 @@ def test_a_constrained_run_records_the_check(tmp_path):
     plain = list(learn(CARTPOLE, LearnerConfig(**{**cfg.to_dict(), "mc_check": 0})))[-1]
     assert plain.mc_outside is None and plain.mc_risk is None
     assert "MC" not in _constraint_text(plain)
+    old = {k: v for k, v in cfg.to_dict().items() if k != "mc_margin"}
+    assert LearnerConfig.from_dict(old).mc_margin is None  # folders from before the guard
     if rounds == 0:
         assert rec.J == plain.J
 
 
 @pytest.mark.parametrize("kw, word", [({"mc_check": -1}, "mc_check"),
                                       ({"mc_share": 1.0}, "mc_share"),
-                                      ({"mc_share": 0.0}, "mc_share")])
+                                      ({"mc_share": 0.0}, "mc_share"),
+                                      ({"mc_margin": -0.1}, "mc_margin"),
+                                      ({"mc_margin": float("nan")}, "mc_margin")])
 def test_bad_check_settings_are_named(kw, word):
     with pytest.raises(ValueError, match=word):
         LearnerConfig(**kw)
