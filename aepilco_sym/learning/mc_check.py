@@ -19,7 +19,8 @@ A wider band can also be met by giving up the task: in that benchmark's Monte Ca
 swing-ups (J 11 and 19) became the hanging pole (J 40, H = 40) after three tightenings. So a
 re-search whose J exceeds the first search's by more than ``margin`` * H
 (LearnerConfig.mc_margin, 0.15) is rejected and the tightening stops there; the policies
-before it compete as above. The replays of
+before it compete as above. J is each search's own (IPOPT: the expected cost, plus the
+exploration term if any; a BFGS penalty search: with rho P, which a tighter band raises). The replays of
 constraints-calibration/tighten_replay.py raised J by at most 4.5 (0.11 H) where the share
 fell, and the two collapses by 21 and 29.
 """
