@@ -196,4 +196,6 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          start_mixture=0.0, start_mixture_when="solved",
                          # IPOPT's polish (2026-12-21) needs constraints, which no grid has;
                          # pinned as the committed folders read
-                         feasible_polish=False)
+                         feasible_polish=False,
+                         # the MC check's J guard (2026-12-21) is off where no check runs
+                         mc_margin=None)
