@@ -20,9 +20,9 @@ swing-ups (J 11 and 19) became the hanging pole (J 40, H = 40) after three tight
 re-search whose J exceeds the first search's by more than ``margin`` * H
 (LearnerConfig.mc_margin, 0.15) is rejected and the tightening stops there; the policies
 before it compete as above. J is each search's own (IPOPT: the expected cost, plus the
-exploration term if any; a BFGS penalty search: with rho P, which a tighter band raises). The replays of
-constraints-calibration/tighten_replay.py raised J by at most 4.5 (0.11 H) where the share
-fell, and the two collapses by 21 and 29.
+exploration term if any; a BFGS penalty search: with rho P, which a tighter band raises).
+The replays of constraints-calibration/tighten_replay.py raised J by at most 4.5 (0.11 H)
+where the share fell, and the two collapses by 21 and 29.
 """
 
 from __future__ import annotations
