@@ -19,8 +19,9 @@ thread and one GP-block thread, so seeds stay paired if the budget ends the grid
 ``aepilco run cartpole --constraint x:-L:L --risk EPS --optimizer METHOD --seed S`` into
 OUT/METHOD-seedS, runs the finished run's final policy from --eval-starts start states
 (``aepilco eval``: eval.json), then git-commits that run's config.json, trials.jsonl and
-eval.json (the .npz files stay on the machine, .gitignore). A finished run is skipped, an
-unfinished one resumes. No new run starts once ``--minutes`` of wall time have passed.
+eval.json with its trial_K.npz files (about 30 kB each on the cart pole), so that any of its
+trials can be replayed (runs.replay) from a clone on another machine. A finished run is
+skipped, an unfinished one resumes. No new run starts once ``--minutes`` of wall time have passed.
 
 ``report``: per run and per method, from trials.jsonl alone: trials to success, whether every
 policy search ended at a point keeping every predicted bound, the real steps outside the
@@ -93,8 +94,9 @@ def config(method: str, seed: int, a) -> LearnerConfig:
 
 
 def commit(out: Path) -> None:
-    """git-commit the run's KEPT files only (other work in the tree is left alone)."""
+    """git-commit the run's KEPT files and .npz only (other work in the tree is left alone)."""
     files = [str(out / f) for f in KEPT if (out / f).exists()]
+    files += [str(f) for f in sorted(out.glob("trial_*.npz"))]  # forced past .gitignore
     rel = out.resolve().relative_to(ROOT)
     for cmd in (["git", "add", "-f", "--", *files],
                 ["git", "commit", "-q", "-m", f"Constraint benchmark run {rel}", "--", *files]):
