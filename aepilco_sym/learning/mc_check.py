@@ -63,7 +63,7 @@ def mc_share(objective, theta, n: int, rng: np.random.Generator) -> float:
 
 
 def mc_checked(result, objective, n: int, share: float, search: Callable,
-               rng: np.random.Generator, margin: float | None = 0.15) -> MCChecked:
+               rng: np.random.Generator, margin: float | None) -> MCChecked:
     """The check (module docstring) of ``result``, found on ``objective``, with n rollouts
     (0 or no constraints: no check) allowed ``share`` outside; ``search(objective, theta0)``
     makes the re-searches; a re-search's J may exceed the first's by ``margin`` * H (None:

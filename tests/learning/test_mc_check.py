@@ -93,7 +93,7 @@ def test_a_re_search_that_gives_up_the_task_is_rejected_and_ends_the_tightening(
 def test_no_check_without_samples_or_constraints():
     first = OptimResult(np.zeros(2), 1.0)
     for n, obj in ((0, Stand(0.01)), (100, Stand(0.01, None))):
-        out = mc_check.mc_checked(first, obj, n, 0.01, None, np.random.default_rng(0))
+        out = mc_check.mc_checked(first, obj, n, 0.01, None, np.random.default_rng(0), 0.15)
         assert out.result is first and out.share is None
 
 
