@@ -93,10 +93,13 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: reference-gpramp: reference-stuck with FITC's iterations ramped in after the switch
 #: (LearnerConfig.fitc_ramp), the speed issue's no-jump candidate, paired against
 #: reference-stuck runs started from its own trials before the switch (paper_repro/NOTES.md).
+#: reference-mixture: reference-gpramp with the start mixture of the handed-over search
+#: (MIXTURE, in the last trial): the learner's defaults of 2026-12-21, paired against
+#: reference-gpramp for the final policies' share of start states.
 #: (in the order the report writes their sections)
 VARIANTS = ("reference", "paper", "paper-gpstop", "reference-ramp", "reference-noisy",
             "reference-stuck", "reference-explore", "reference-explore-once",
-            "reference-gpramp")
+            "reference-gpramp", "reference-mixture")
 #: ours: trial 1 searches ceil(150 / 8) = 19 line searches (about the paper's 20 on the
 #: double pendulum), trial k 19 k, the whole 150 from trial 8 on
 BUDGET_RAMP = 8
@@ -107,6 +110,9 @@ GP_STOP = (5, 1e-3)
 STUCK_TRIALS = 3
 #: the information-gain term's fraction in variant reference-explore (auto_alpha's default)
 STUCK_EXPLORE = 0.1
+#: (share, when) of the start mixture in variant reference-mixture: LearnerConfig's defaults
+#: of 2026-12-21 (DEFAULT_MIXTURE, 'last'), pinned so a later default does not move the grid
+MIXTURE = (0.5, "last")
 #: the variants with the noisy-observation prediction; from the second on with the stuck
 #: rule, from the third on exploring when stuck
 NOISY = ("reference-noisy", "reference-stuck", "reference-explore", "reference-explore-once")
@@ -174,7 +180,9 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     # the search by name, so the reproduction does not follow a later change of the
     # learner's default: "bfgs-wp", the one every committed grid ran with
     gp_stop = GP_STOP if variant == "paper-gpstop" else (None, 1e-3)
-    ramp = variant == "reference-gpramp"
+    mixture = (MIXTURE if variant == "reference-mixture"
+               else (0.0, "solved"))  # 'solved': what the committed folders recorded
+    ramp = variant in ("reference-gpramp", "reference-mixture")
     if ramp:  # otherwise reference-stuck's settings
         variant = "reference-stuck"
     return LearnerConfig(optimizer="bfgs-wp", method=learner_method, alpha=alpha,
@@ -191,9 +199,9 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
                          stuck_trials=STUCK_TRIALS if variant in NOISY[1:] else None,
                          stuck_explore=STUCK_EXPLORE if variant in NOISY[2:] else None,
                          stuck_explore_once=variant == "reference-explore-once",
-                         # no grid ran with the start mixture (the learner's default since
-                         # 2026-12-21); 'solved' is what the committed folders recorded
-                         start_mixture=0.0, start_mixture_when="solved",
+                         # no grid before reference-mixture ran with the start mixture (the
+                         # learner's default since 2026-12-21)
+                         start_mixture=mixture[0], start_mixture_when=mixture[1],
                          # IPOPT's polish (2026-12-21) needs constraints, which no grid has;
                          # pinned as the committed folders read
                          feasible_polish=False,

@@ -33,6 +33,22 @@ def test_configs_follow_the_paper():
     assert make_config("cartpole", "pilco", 0).stop_after_success is None
 
 
+def test_the_mixture_variant_is_gpramp_with_the_learners_start_mixture():
+    """reference-mixture differs from reference-gpramp in the start mixture only, and that
+    is the learner's default (share and when), so its grid measures today's defaults."""
+    from dataclasses import asdict
+
+    from aepilco_sym.learning import LearnerConfig
+
+    new, old = (asdict(make_config("cartpole", "pilco", 2, variant=v))
+                for v in ("reference-mixture", "reference-gpramp"))
+    differ = {k for k in new if new[k] != old[k]}
+    assert differ == {"start_mixture", "start_mixture_when"}
+    assert (new["start_mixture"], new["start_mixture_when"]) == (0.5, "last")
+    assert LearnerConfig().mixture_share(constrained=False) == new["start_mixture"]
+    assert LearnerConfig().start_mixture_when == new["start_mixture_when"]
+
+
 def test_the_scale_free_exploration_methods():
     a = make_config("cartpole", "aepilco-info-auto", 1)
     assert (a.method, a.alpha, a.exploration, a.alpha_decay) == ("aepilco", "auto", "info-gain",

@@ -4,7 +4,8 @@ paper's budgets), `reference-ramp` (150 reached
 over the first trials) against each of them, `reference-noisy` (the policy predicted on
 noisy observations) against `reference`, `reference-stuck` (with the stuck rule) against
 `reference-noisy`, and `reference-gpramp` (FITC's iterations ramped in) against
-`reference-stuck`."""
+`reference-stuck`, and `reference-mixture` (the start mixture in the handed-over search)
+against `reference-gpramp`."""
 
 from __future__ import annotations
 
@@ -18,11 +19,11 @@ from .stats import paired_trials
 PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"),
          ("reference-noisy", "reference"), ("reference-stuck", "reference-noisy"),
          ("reference-explore", "reference-noisy"), ("reference-explore-once", "reference-noisy"),
-         ("reference-gpramp", "reference-stuck"))
+         ("reference-gpramp", "reference-stuck"), ("reference-mixture", "reference-gpramp"))
 LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
           "reference-noisy": "noisy", "reference-stuck": "stuck",
           "reference-explore": "explore", "reference-explore-once": "explore-once",
-          "reference-gpramp": "gp-ramp"}
+          "reference-gpramp": "gp-ramp", "reference-mixture": "mixture"}
 TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-ramp": f"`reference-ramp` (150 reached over the first {BUDGET_RAMP} "
                             "trials)",
@@ -35,7 +36,9 @@ TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-explore-once": "`reference-explore-once` (`reference-noisy` that adds "
                                     "the information-gain term in its stuck trials only)",
           "reference-gpramp": "`reference-gpramp` (`reference-stuck` with FITC's iterations "
-                              "ramped in after the switch: ceil(100 (N - M) / M))"}
+                              "ramped in after the switch: ceil(100 (N - M) / M))",
+          "reference-mixture": "`reference-mixture` (`reference-gpramp` whose last search "
+                               "averages J over the start mixture: the learner's defaults)"}
 
 
 def _final(runs: list[RunRow]) -> str:
