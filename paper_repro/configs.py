@@ -96,10 +96,16 @@ NEEDS_ALPHA = ("aepilco-info", "aepilco-norm")
 #: reference-mixture: reference-gpramp with the start mixture of the handed-over search
 #: (MIXTURE, in the last trial): the learner's defaults of 2026-12-21, paired against
 #: reference-gpramp for the final policies' share of start states.
+#: reference-gpramp-explore-once: reference-explore-once with FITC's iterations ramped in,
+#: paired against reference-gpramp runs it starts from at their first stuck trial
+#: (`python -m paper_repro.pair_prefix ... --at stuck`).
 #: (in the order the report writes their sections)
 VARIANTS = ("reference", "paper", "paper-gpstop", "reference-ramp", "reference-noisy",
             "reference-stuck", "reference-explore", "reference-explore-once",
-            "reference-gpramp", "reference-mixture")
+            "reference-gpramp", "reference-mixture", "reference-gpramp-explore-once")
+#: the variants with FITC's iterations ramped in -> the variant whose other settings they have
+GPRAMP = {"reference-gpramp": "reference-stuck", "reference-mixture": "reference-stuck",
+          "reference-gpramp-explore-once": "reference-explore-once"}
 #: ours: trial 1 searches ceil(150 / 8) = 19 line searches (about the paper's 20 on the
 #: double pendulum), trial k 19 k, the whole 150 from trial 8 on
 BUDGET_RAMP = 8
@@ -182,9 +188,8 @@ def make_config(system: str, method: str, seed: int, *, variant: str = "paper",
     gp_stop = GP_STOP if variant == "paper-gpstop" else (None, 1e-3)
     mixture = (MIXTURE if variant == "reference-mixture"
                else (0.0, "solved"))  # 'solved': what the committed folders recorded
-    ramp = variant in ("reference-gpramp", "reference-mixture")
-    if ramp:  # otherwise reference-stuck's settings
-        variant = "reference-stuck"
+    ramp = variant in GPRAMP
+    variant = GPRAMP.get(variant, variant)  # otherwise that variant's settings
     return LearnerConfig(optimizer="bfgs-wp", method=learner_method, alpha=alpha,
                          alpha_decay=decay, literal_sign=literal, exploration=exploration,
                          trials=trials, seed=seed,

@@ -366,3 +366,40 @@ def test_pair_prefix_takes_the_trials_before_the_switch_and_only_then(tmp_path):
     with pytest.raises(SystemExit, match="stuck_trials"):
         pair_prefix.pair(tmp_path, "reference-gpramp", "reference-noisy", "double_pendulum", 4,
                          {"fitc_ramp"})
+
+
+def test_pair_prefix_at_stuck_branches_at_the_first_stuck_trial(tmp_path):
+    """--at stuck takes the trials before the first one the stuck rule (3 failed trials that
+    each lowered J by under 1 %) acts in, and the explore-once variant differs from
+    gpramp only in the exploration on demand; a source config written before later fields
+    compares as the learner reads it."""
+    from paper_repro import pair_prefix
+
+    src = tmp_path / "reference-gpramp" / "cart_double_pendulum" / "pilco" / "seed1"
+    src.mkdir(parents=True)
+    cfg = make_config("cart_double_pendulum", "pilco", 1, variant="reference-gpramp").to_dict()
+    del cfg["mc_margin"]  # as in a folder written before the field existed (ABSENT: None)
+    (src / "config.json").write_text(json.dumps({"problem": "cart_double_pendulum",
+                                                 "config": cfg}))
+    # trial 1 lowers J by 2 % (not stuck), 2-4 by 0.2 % each: stuck from trial 5 on
+    J0 = [None, 99.0, 97.0, 96.8, 96.6, 96.4, 96.2]
+    J = [None, 97.0, 96.8, 96.6, 96.4, 96.2, 96.0]
+    rows = [{"trial": k, "n_train": 100 * k, "success": False, "J0": a, "J": b}
+            for k, (a, b) in enumerate(zip(J0, J, strict=True))]
+    (src / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    for k in range(len(rows)):
+        (src / f"trial_{k:03d}.npz").write_bytes(b"x%d" % k)
+    config = make_config("cart_double_pendulum", "pilco", 1,
+                         variant="reference-gpramp-explore-once")
+    assert (config.stuck_explore, config.stuck_explore_once, config.fitc_ramp) == (0.1, True,
+                                                                                  True)
+    assert pair_prefix.branch_trial(rows, "cart_double_pendulum", config, "stuck") == 5
+    assert pair_prefix.branch_trial(rows[:5], "cart_double_pendulum", config, "stuck") == 5
+    print(pair_prefix.pair(tmp_path, "reference-gpramp", "reference-gpramp-explore-once",
+                           "cart_double_pendulum", 1, {"stuck_explore", "stuck_explore_once"},
+                           at="stuck"))
+    dst = tmp_path / "reference-gpramp-explore-once" / "cart_double_pendulum" / "pilco" / "seed1"
+    assert len((dst / "trials.jsonl").read_text().splitlines()) == 5
+    assert len(list(dst.glob("*.npz"))) == 5
+    with pytest.raises(ValueError, match="--at"):
+        pair_prefix.branch_trial(rows, "cart_double_pendulum", config, "never")

@@ -4,8 +4,8 @@ paper's budgets), `reference-ramp` (150 reached
 over the first trials) against each of them, `reference-noisy` (the policy predicted on
 noisy observations) against `reference`, `reference-stuck` (with the stuck rule) against
 `reference-noisy`, and `reference-gpramp` (FITC's iterations ramped in) against
-`reference-stuck`, and `reference-mixture` (the start mixture in the handed-over search)
-against `reference-gpramp`."""
+`reference-stuck`, and `reference-mixture` (the start mixture in the handed-over search) and
+`reference-gpramp-explore-once` (exploring in stuck trials) against `reference-gpramp`."""
 
 from __future__ import annotations
 
@@ -19,11 +19,13 @@ from .stats import paired_trials
 PAIRS = (("reference", "paper"), ("reference-ramp", "reference"), ("reference-ramp", "paper"),
          ("reference-noisy", "reference"), ("reference-stuck", "reference-noisy"),
          ("reference-explore", "reference-noisy"), ("reference-explore-once", "reference-noisy"),
-         ("reference-gpramp", "reference-stuck"), ("reference-mixture", "reference-gpramp"))
+         ("reference-gpramp", "reference-stuck"), ("reference-mixture", "reference-gpramp"),
+         ("reference-gpramp-explore-once", "reference-gpramp"))
 LABELS = {"reference": "150", "paper": "paper", "reference-ramp": "ramp",
           "reference-noisy": "noisy", "reference-stuck": "stuck",
           "reference-explore": "explore", "reference-explore-once": "explore-once",
-          "reference-gpramp": "gp-ramp", "reference-mixture": "mixture"}
+          "reference-gpramp": "gp-ramp", "reference-mixture": "mixture",
+          "reference-gpramp-explore-once": "gp-ramp explore-once"}
 TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-ramp": f"`reference-ramp` (150 reached over the first {BUDGET_RAMP} "
                             "trials)",
@@ -38,7 +40,10 @@ TITLES = {"reference": "`reference` (150)", "paper": "`paper`",
           "reference-gpramp": "`reference-gpramp` (`reference-stuck` with FITC's iterations "
                               "ramped in after the switch: ceil(100 (N - M) / M))",
           "reference-mixture": "`reference-mixture` (`reference-gpramp` whose last search "
-                               "averages J over the start mixture: the learner's defaults)"}
+                               "averages J over the start mixture: the learner's defaults)",
+          "reference-gpramp-explore-once": "`reference-gpramp-explore-once` "
+                                           "(`reference-gpramp` that adds the information-gain "
+                                           "term in every other stuck trial)"}
 
 
 def _final(runs: list[RunRow]) -> str:
