@@ -5,7 +5,8 @@ Usage:  python bench/bench_objective.py [--quick] [--repeat R]
 Prints, per configuration (full GP at N = 100/200/300; FITC at M = 300 inducing inputs with
 N = 600 data; H = 40; 100 RBF centres): build time, J time, J+gradient time, peak RSS of a
 fresh process, the "exp floor" (numpy time for the E(E+1)/2 N^2 H exponentials exact moment
-matching needs) and every time as a ratio to it, and a plain-numpy forward J (numpy_ref).
+matching needs, timed in turn with J and J+gradient) and every time as a ratio to it, and a
+plain-numpy forward J (numpy_ref).
 Each configuration runs in its own subprocess so peak memory is its own. BLAS/OpenMP threads
 are limited to 1 (threadpoolctl + environment) and stated in the output.
 """
@@ -38,7 +39,7 @@ def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
 
     from reference import numpy_ref
     from reference.synthetic import cartpole_gp_data
-    from timing import best_time
+    from timing import best_time, best_times
 
     threadpool_limits(1)
     rng = np.random.default_rng(0)
@@ -55,15 +56,15 @@ def run_one(N: int, sparse_M: int | None, kernel: str, repeat: int) -> dict:
     obj = ae.make_objective(p, None, None, gp=gp, n_centres=100, backend=kernel)
     build = time.perf_counter() - t
     theta = obj.initial_params()
-    t_J = best_time(lambda: obj.value(theta), repeat)
-    t_JG = best_time(lambda: obj.value_and_grad(theta), repeat)
-    gpd = {"X": gp.X, "beta": gp.beta, "iK": gp.iK, "hyp": gp.hyp}
-    t_np = best_time(lambda: numpy_ref.rollout_cost(theta, p, gpd, H=40, n_centres=100),
-                 max(1, repeat // 2))
     n = gp.N
     buf = np.random.default_rng(1).standard_normal(10 * n * n)  # E(E+1)/2 = 10 pairs
     out = np.empty_like(buf)
-    t_exp = 40 * best_time(lambda: np.exp(buf, out=out), repeat)
+    t = best_times({"J": lambda: obj.value(theta), "JG": lambda: obj.value_and_grad(theta),
+                    "exp": lambda: np.exp(buf, out=out)}, repeat)  # in turn: one spell
+    t_J, t_JG, t_exp = t["J"], t["JG"], 40 * t["exp"]
+    gpd = {"X": gp.X, "beta": gp.beta, "iK": gp.iK, "hyp": gp.hyp}
+    t_np = best_time(lambda: numpy_ref.rollout_cost(theta, p, gpd, H=40, n_centres=100),
+                 max(1, repeat // 2))
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"N": N, "M": sparse_M, "kernel": kernel, "build_s": build, "J_s": t_J,
             "JG_s": t_JG, "numpy_J_s": t_np, "exp_floor_s": t_exp, "peak_rss_MB": rss}

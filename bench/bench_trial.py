@@ -12,7 +12,7 @@ system's inducing-input count). Per system it prints:
               ``--rule`` turns on GPTrainSettings' progress rule for both fits
   J+g ms      objective value and gradient at the start policy (the system's RBF policy with
               its default centres), best of 5, with the exp floor (numpy, one thread: the
-              E(E+1)/2 M^2 H exponentials) and the ratio
+              E(E+1)/2 M^2 H exponentials) timed in turn with it, and the ratio
   LS B s      one policy search of B line searches (the default search, bfgs-wp)
   trial s     GP refit + the largest-budget search + a rollout on the plant
 
@@ -53,7 +53,7 @@ from aepilco_sym.plant import simulate  # noqa: E402
 from aepilco_sym.policy import actions  # noqa: E402
 from aepilco_sym.problems import get_problem  # noqa: E402
 
-from timing import best_time  # noqa: E402
+from timing import best_times  # noqa: E402
 
 
 def one(system: str) -> str:
@@ -78,11 +78,12 @@ def one(system: str) -> str:
     t_gp = time.perf_counter() - t
     obj = ae.make_objective(p, None, None, gp=gp)
     theta0 = obj.initial_params()
-    t_jg = best_time(lambda: obj.value_and_grad(theta0), 5)
     E, M = gp.E, gp.N
     buf = np.random.default_rng(1).standard_normal(E * (E + 1) // 2 * M * M)
     out = np.empty_like(buf)
-    floor = obj.H * best_time(lambda: np.exp(buf, out=out), 5)
+    t = best_times({"jg": lambda: obj.value_and_grad(theta0),
+                    "floor": lambda: np.exp(buf, out=out)}, 5)
+    t_jg, floor = t["jg"], obj.H * t["floor"]
     searches = []
     theta = theta0
     for b in args.budgets:

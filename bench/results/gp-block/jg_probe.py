@@ -3,9 +3,9 @@
     REP=10 AEPILCO_THREADS=2 python bench/results/gp-block/jg_probe.py SYSTEM N [SECONDS]
 
 A full GP on N random-rollout transitions of SYSTEM (fitted once, kept in the temp folder),
-the system's horizon and centres; prints the best of REP J + gradient times, numpy's exp
-floor and their ratio. SECONDS: then evaluate J + gradient in a loop that long (a target for
-``perf record -p PID``).
+the system's horizon and centres; prints the best of REP J + gradient times and of numpy's
+exp floor, timed in turn (timing.best_times), and their ratio. SECONDS: then evaluate J +
+gradient in a loop that long (a target for ``perf record -p PID``).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # bench/
 from rollout_data import random_data  # noqa: E402
 
 import aepilco_sym as ae  # noqa: E402
@@ -27,7 +27,7 @@ from aepilco_sym.gp import GaussianProcess  # noqa: E402
 from aepilco_sym.gp.model import fit_gp  # noqa: E402
 from aepilco_sym.problems import get_problem  # noqa: E402
 
-from timing import best_time  # noqa: E402
+from timing import best_times  # noqa: E402
 
 
 def main():
@@ -46,8 +46,9 @@ def main():
     theta = obj.initial_params()
     buf = np.random.default_rng(1).standard_normal(gp.E * (gp.E + 1) // 2 * gp.N ** 2)
     out = np.empty_like(buf)
-    floor = obj.H * best_time(lambda: np.exp(buf, out=out), 5)
-    jg = best_time(lambda: obj.value_and_grad(theta), int(os.environ.get("REP", 10)))
+    t = best_times({"floor": lambda: np.exp(buf, out=out),
+                    "jg": lambda: obj.value_and_grad(theta)}, int(os.environ.get("REP", 10)))
+    floor, jg = obj.H * t["floor"], t["jg"]
     print(f"threads {os.environ.get('AEPILCO_THREADS')} JG {1e3 * jg:.1f} ms floor "
           f"{1e3 * floor:.1f} ms ratio {jg / floor:.2f}")
     if len(sys.argv) > 3:
