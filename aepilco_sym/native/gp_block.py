@@ -1,9 +1,11 @@
 """The compiled GP-moments block (c/gp_block.c) for given sizes, loaded as a CasADi Function.
 
 The C file documents the block: every N-sized part of blocks/gp_moments.py in one call, with a
-hand-written exact reverse mode that CasADi's ``external`` finds as ``adj1_<name>``. Here the
-sizes are prepended as #defines, the library is built once per sizes, flags and CPU into the
-cache (build.py), and loaded. The tests compare it with the pure graph at round-off.
+hand-written exact reverse mode that CasADi's ``external`` finds as ``adj1_<name>`` (and as
+``adj2_``, ``adj4_``, ``adj8_`` for reverses of many directions, such as a constraint
+Jacobian). Here the sizes are prepended as #defines, the library is built once per sizes,
+flags and CPU into the cache (build.py), and loaded. The tests compare it with the pure graph
+at round-off.
 
 In-process blocks are built threaded (with c/gp_pool.c, -pthread): the block's output pairs
 run on ``block_threads()`` threads (the environment variable AEPILCO_THREADS, else every CPU

@@ -151,24 +151,44 @@ def test_block_gradient_in_m_and_S_alone(N, D, E, latent):
         assert rel_err(a, b) < 1e-11, name
 
 
-def _adj1(f, args, seeds, skip):
-    """The block's adj1_ called directly, with NULL for the adjoints in ``skip``."""
+def _adj(f, args, seeds, skip, K=1):
+    """The block's adjK_ called directly on K directions (``seeds``: one list of output
+    seeds per direction), with NULL for the adjoints in ``skip``; each input's adjoints as
+    a (K, nnz) array."""
     from aepilco_sym.native.gp_block import _loaded
 
     lib = _loaded[f.name()]
     ptr = ctypes.POINTER(ctypes.c_double)
-    cols = [np.asfortranarray(np.atleast_1d(np.asarray(a, float))) for a in [*args, *seeds]]
-    arg = (ptr * (len(args) + 2 * len(seeds)))()
+    cols = [np.asfortranarray(np.atleast_1d(np.asarray(a, float))) for a in args]
+    cols += [np.concatenate([np.asarray(d[i], float).ravel(order="F") for d in seeds])
+             for i in range(f.n_out())]  # the directions' seeds side by side
+    arg = (ptr * (len(args) + 2 * f.n_out()))()
     for i, c in enumerate(cols[:len(args)]):
         arg[i] = c.ctypes.data_as(ptr)
     for i, c in enumerate(cols[len(args):]):  # the nominal outputs stay NULL
-        arg[len(args) + len(seeds) + i] = c.ctypes.data_as(ptr)
-    outs = [np.zeros(f.size_in(i), order="F") for i in range(f.n_in())]
+        arg[len(args) + f.n_out() + i] = c.ctypes.data_as(ptr)
+    outs = [np.zeros(K * f.nnz_in(i)) for i in range(f.n_in())]
     res = (ptr * f.n_in())()
     for i, o in enumerate(outs):
         res[i] = None if f.name_in(i) in skip else o.ctypes.data_as(ptr)
-    assert getattr(lib, f"adj1_{f.name()}")(arg, res, None, None, 0) == 0
-    return {f.name_in(i): o for i, o in enumerate(outs)}
+    assert getattr(lib, f"adj{K}_{f.name()}")(arg, res, None, None, 0) == 0
+    return {f.name_in(i): o.reshape(K, -1) for i, o in enumerate(outs)}
+
+
+def _adj1(f, args, seeds, skip):
+    return {name: a[0].reshape(f.size_in(f.index_in(name)), order="F")
+            for name, a in _adj(f, args, [seeds], skip).items()}
+
+
+def _block_args(rng, vals, f, latent):
+    """Inputs of the block f (iB, ldGa, T, ldG made up around the problem's S)."""
+    m, S, X, beta, hyp, iK = vals
+    D, E = X.shape[1], beta.shape[1]
+    P = E * (E + 1) // 2
+    return [X, m, beta, hyp, np.hstack([np.linalg.inv(S + np.diag(np.exp(2 * hyp[:D, a])))
+                                        for a in range(E)]),
+            rng.uniform(0.1, 1, E), np.hstack([0.2 * random_cov(rng, D) for _ in range(P)]),
+            rng.uniform(0.1, 1, P)] + ([iK] if latent else [])
 
 
 @pytest.mark.parametrize("latent", [True, False])
@@ -177,14 +197,9 @@ def test_the_lean_reverse_sweep_gives_the_full_ones_adjoints(latent):
     rows and the weights' sums (gp_block.c, lean); the adjoints of m, iB, ldGa, T and ldG
     it returns are the full sweep's to round-off."""
     N, D, E = 23, 4, 3
-    P = E * (E + 1) // 2
     vals, rng = _problem(3, N, D, E)
-    m, S, X, beta, hyp, iK = vals
     f = gp_block_compiled(N, D, E, latent)
-    args = [X, m, beta, hyp, np.hstack([np.linalg.inv(S + np.diag(np.exp(2 * hyp[:D, a])))
-                                        for a in range(E)]),
-            rng.uniform(0.1, 1, E), np.hstack([0.2 * random_cov(rng, D) for _ in range(P)]),
-            rng.uniform(0.1, 1, P)] + ([iK] if latent else [])
+    args = _block_args(rng, vals, f, latent)
     seeds = [rng.standard_normal(f.size_out(i)) for i in range(f.n_out())]
     full = _adj1(f, args, seeds, skip=())
     lean = _adj1(f, args, seeds, skip=("X", "beta", "hyp", "iK"))
@@ -192,6 +207,68 @@ def test_the_lean_reverse_sweep_gives_the_full_ones_adjoints(latent):
         assert np.linalg.norm(full[name]) > 0, name
         assert rel_err(lean[name], full[name]) < 1e-12, name
     assert not np.any(lean["X"]) and not np.any(lean["hyp"])  # NULL: nothing written
+
+
+@pytest.mark.parametrize("latent", [True, False])
+@pytest.mark.parametrize("lean", [True, False])
+def test_the_reverse_in_k_directions_is_k_single_ones(latent, lean):
+    """adj2_, adj4_ and adj8_ (CasADi's batches of a many-direction reverse) give what adj1_
+    gives per direction: the same doubles when it runs adj1_'s code K times; from the unit
+    seeds' sweeps (gp_block.c, block_adjK) to round-off in the lean case. Some directions
+    have no seed for s or t, as a constraint Jacobian's rows before a step do."""
+    N, D, E = 19, 3, 3
+    vals, rng = _problem(7, N, D, E)
+    f = gp_block_compiled(N, D, E, latent)
+    args = _block_args(rng, vals, f, latent)
+    skip = ("X", "beta", "hyp", "iK") if lean else ()
+    for K in (2, 4, 8):
+        seeds = [[rng.standard_normal(f.size_out(i)) for i in range(f.n_out())]
+                 for _ in range(K)]
+        seeds[0][2][:] = 0  # a direction without a seed on s
+        if latent:
+            seeds[-1][3][:] = 0  # ... and one without one on t
+        many = _adj(f, args, seeds, skip, K)
+        for d in range(K):
+            one = _adj(f, args, [seeds[d]], skip)
+            for name, a in many.items():
+                b = one[name][0]
+                if name in skip or not np.any(b):  # not asked for, or no seed reaches it
+                    assert not np.any(a[d]), (K, d, name)
+                elif lean:
+                    assert rel_err(a[d], b) < 1e-12, (K, d, name)
+                else:
+                    assert np.array_equal(a[d], b), (K, d, name)
+            assert np.linalg.norm(many["T"][d]) > 0 or d == 0
+
+
+def test_a_constraint_jacobian_takes_the_8_direction_reverse():
+    """The chance constraints' Jacobian (one reverse direction per row, with more policy
+    parameters than rows) reaches the latent GP's block as batches of 8 directions (adj8_),
+    and its rows are the rows' gradients by one-direction reverses (adj1_ only). On this
+    instance the two graphs differ by 1.5e-7 (relative) with adj1_ alone (the code before
+    adjK_), so the tolerance catches a wrong combination, not round-off; the block's own
+    test above holds adjK_ to 1e-12."""
+    from aepilco_sym import make_objective
+    from aepilco_sym.problems import get_problem
+
+    p = get_problem("cartpole")
+    rng = np.random.default_rng(4)
+    obj = make_objective(p, None, None, gp=random_gp(rng, 12, p.n_gp_in, p.n_state),
+                         n_centres=50, constraints=[("x", -0.35, 0.35)], risk=0.01)
+    cg = obj.functions.constraints
+    f = cg.derivs("step")
+    called = [f.instruction_MX(k).which_function().name() for k in range(f.n_instructions())
+              if f.instruction_id(k) == ca.OP_CALL]
+    assert called.count(f"adj8_gpblock_N12_D{p.n_gp_in}_E{p.n_state}_L1") > 0
+    rows = ca.Function("rows", cg._ins, [cg._g])
+    back = rows.reverse(1)  # inputs, the rows, a seed on them -> the inputs' adjoints
+    args = [ca.DM(obj.initial_params()), *obj.start_data()[0], *obj._con]
+    g = rows(*args)
+    eye = np.eye(g.numel())
+    ref = np.vstack([np.array(back(*args, g, ca.DM(e))[0]).ravel() for e in eye])
+    jac = np.array(f(*args)[3])
+    assert np.linalg.norm(ref) > 0
+    assert rel_err(jac, ref) < 1e-6
 
 
 def _eval_in_child(vals, w, queue):

@@ -3,7 +3,8 @@
    gp_moments_expr (the pure MX graph, the reference) spends most of its time outside the N x N
    kernel: per output pair it forms zeta_a T, row sums, exponentials and N x N slices of iK, each
    an MX node with its own adjoint. This block does all of it in one fused C function with a
-   hand-written exact reverse mode (adj1_<name>, found by CasADi's external):
+   hand-written exact reverse mode (adj1_<name>, found by CasADi's external; adj2_, adj4_ and
+   adj8_ take that many directions at once, block_adjK below):
 
        inputs   X (N,D), m (D), beta (N,E), hyp (D+2,E),
                 iB (D, D*E)  blocks (S + Lambda_a)^-1,         ldGa (E)  ln|I + Lambda_a^-1/2 S ..|,
@@ -573,12 +574,21 @@ static void pair_adj(int k, const prep_t* p, const double* beta, const double* T
                      const double* ldG, const double* iK, double* iKb, const double* sb,
                      const double* tb, double* Tb, double* ldGb, int lean, pair_t* w);
 
+/* block_adjK's switch for the pairs' work of a reverse: 0 the sweeps, 1 the sweeps of the
+   diagonal pairs only, 2 each pair from the bases (combine_base) */
+static int base_mode;
+static void combine_base(int k, double s1, double s2, int have2, double* Tb, double* ldGb);
+
 static void* take_pairs(void* arg) {
   job_t* j = arg;
   int q;
   while ((q = __atomic_fetch_add(&j->next, 1, __ATOMIC_RELAXED)) < P_) {
     const int k = ORDER[q];
-    if (j->adj)
+    if (base_mode == 1 && PA[k] != PB[k]) continue;
+    if (base_mode == 2)
+      combine_base(k, j->sb ? j->sb[k] : 0, j->tb ? j->tb[PA[k]] : 0,
+                   j->tb && PA[k] == PB[k], j->Tb, j->ldGb);
+    else if (j->adj)
       pair_adj(k, j->p, j->beta, j->T, j->ldG, j->iK, j->iKb, j->sb, j->tb, j->Tb, j->ldGb,
                j->lean, PW + k);
     else
@@ -804,6 +814,99 @@ static void block_adj(const double** arg, double** res) {
   }
 }
 
+/* ---- the reverse in K directions at once (adjK_NAME, K = 2, 4, 8) ----
+   CasADi hands a reverse of n directions to adjK_ in batches of the largest K exported (8),
+   the rest of n through adj1_ (or adj4_, adj2_ when it is 4 or 2). The seeds of an output
+   and the adjoints of an input come as the K directions' matrices side by side.
+   The lean case (a policy search's constraint Jacobian: a direction per row) uses that a
+   pair's results are linear in its two seeds (sb_k, tb_a): one reverse sweep with sb = 1,
+   tb = 0 per pair and one with sb = 0, tb = 1 per diagonal pair of the latent GP give every
+   direction's shares as sb_k O1 + tb_a O2 (combine_base). So K directions cost about one
+   direction's sweeps. Each direction then runs block_adj itself with the pairs' work taken
+   from those bases (BASE_MODE), so its mean/C part and sums are adj1_'s code; its numbers
+   are adj1_'s to round-off. Otherwise adjK_ is K calls of adj1_'s code. */
+typedef struct {  /* a pair's shares for one unit seed (pair_t's fields that lean sets) */
+  double lka[N_], lkb[N_], za[N_ * D_], zb[N_ * D_], bsum[D_], Tb[D_ * D_], ldGb;
+} base_t;
+static base_t BASE1[P_], BASE2[P_];
+
+static void keep_base(const double* Tb, const double* ldGb, int diag_only, base_t* out) {
+  for (int k = 0; k < P_; ++k) {
+    if (diag_only && PA[k] != PB[k]) continue;
+    const pair_t* w = PW + k;
+    base_t* b = out + k;
+    memcpy(b->lka, w->lka, sizeof b->lka);
+    memcpy(b->lkb, w->lkb, sizeof b->lkb);
+    memcpy(b->za, w->za, sizeof b->za);
+    memcpy(b->zb, w->zb, sizeof b->zb);
+    memcpy(b->bsum, w->bsum, sizeof b->bsum);
+    memcpy(b->Tb, Tb + k * D_ * D_, sizeof b->Tb);
+    b->ldGb = ldGb[k];
+  }
+}
+
+/* pair k of one direction from the bases: PW[k]'s shares, T_bar and ldG_bar of k as
+   s1 BASE1 + s2 BASE2 (have2: k is diagonal and BASE2 holds its t's unit seed) */
+static void combine_base(int k, double s1, double s2, int have2, double* Tb, double* ldGb) {
+  pair_t* w = PW + k;
+  const base_t *b1 = BASE1 + k, *b2 = BASE2 + k;
+  if (!have2) s2 = 0, b2 = b1;  /* never read a basis this call did not write */
+  for (casadi_int i = 0; i < N_; ++i) {
+    w->lka[i] = s1 * b1->lka[i] + s2 * b2->lka[i];
+    w->lkb[i] = s1 * b1->lkb[i] + s2 * b2->lkb[i];
+    w->wa[i] = w->wb[i] = 0;
+  }
+  for (casadi_int id = 0; id < N_ * D_; ++id) {
+    w->za[id] = s1 * b1->za[id] + s2 * b2->za[id];
+    w->zb[id] = s1 * b1->zb[id] + s2 * b2->zb[id];
+  }
+  for (int d = 0; d < D_; ++d) w->bsum[d] = s1 * b1->bsum[d] + s2 * b2->bsum[d];
+  for (int e = 0; e < D_ * D_; ++e) Tb[k * D_ * D_ + e] = s1 * b1->Tb[e] + s2 * b2->Tb[e];
+  ldGb[k] = s1 * b1->ldGb + s2 * b2->ldGb;
+}
+
+static const casadi_int NNZ_OUT[4] = {E_, D_ * E_, P_, E_};
+static const casadi_int NNZ_IN[9] = {N_ * D_, D_, N_ * E_, (D_ + 2) * E_, D_ * D_ * E_, E_,
+                                     D_ * D_ * P_, P_, N_ * N_ * E_};
+
+/* direction d's pointers: the inputs, the seeds from ``seed`` (K side by side; NULL stays
+   NULL) and the adjoints into ``res`` (the same) */
+static void direction(const double** arg, double** res, int d, const double** seed,
+                      const double** a1, double** r1) {
+  memcpy(a1, arg, sizeof(double*) * (NIN + NOUT));
+  for (int i = 0; i < NOUT; ++i) a1[NIN + NOUT + i] = seed[i] ? seed[i] + d * NNZ_OUT[i] : 0;
+  for (int i = 0; i < NIN; ++i) r1[i] = res[i] ? res[i] + d * NNZ_IN[i] : 0;
+}
+
+static void block_adjK(const double** arg, double** res, int K) {
+  const double** seed = arg + NIN + NOUT;
+  const double* a1[NIN + 2 * NOUT];
+  double* r1[NIN];
+  const int lean = !res[0] && !res[2] && !res[3] && !(LAT_ && res[8]);
+  if (lean) {  /* the bases: block_adj with unit seeds, PW and T_bar, ldG_bar kept */
+    double one[P_], zero[P_], *none[NIN] = {0};  /* P_ >= E_ */
+    for (int k = 0; k < P_; ++k) one[k] = 1, zero[k] = 0;
+    const double* unit[4] = {0, 0, one, 0};  /* seeds of M, C, s[, t] */
+    memcpy(a1, arg, sizeof(double*) * (NIN + NOUT));
+    memcpy(a1 + NIN + NOUT, unit, sizeof(double*) * NOUT);
+    block_adj(a1, none);
+    keep_base(sT, sP, 0, BASE1);
+    if (LAT_ && seed[3]) {  /* t's unit seeds: the diagonal pairs only */
+      const double* unit_t[4] = {0, 0, zero, one};
+      memcpy(a1 + NIN + NOUT, unit_t, sizeof(double*) * NOUT);
+      base_mode = 1;  /* take_pairs: skip the off-diagonal pairs */
+      block_adj(a1, none);
+      keep_base(sT, sP, 1, BASE2);
+    }
+    base_mode = 2;  /* take_pairs: each pair from the bases (combine_base) */
+  }
+  for (int d = 0; d < K; ++d) {
+    direction(arg, res, d, seed, a1, r1);
+    block_adj(a1, r1);
+  }
+  base_mode = 0;
+}
+
 EXPORT int NAME(const double** arg, double** res, casadi_int* iw, double* w, int mem) {
   block_fwd(arg, res);
   return 0;
@@ -837,3 +940,31 @@ EXPORT const casadi_int* CAT(CAT(adj1_, NAME), _sparsity_in)(casadi_int i) {
 EXPORT const casadi_int* CAT(CAT(adj1_, NAME), _sparsity_out)(casadi_int i) {
   return sp_in(i);
 }
+
+/* adjK_NAME: the reverse in K directions (block_adjK) */
+#define ADJK(K)                                                                             \
+  EXPORT int CAT(CAT(adj, K), CAT(_, NAME))(const double** arg, double** res, casadi_int* iw, \
+                                           double* w, int mem) {                           \
+    block_adjK(arg, res, K);                                                                \
+    return 0;                                                                               \
+  }                                                                                         \
+  EXPORT casadi_int CAT(CAT(CAT(adj, K), CAT(_, NAME)), _n_in)(void) { return NIN + 2 * NOUT; } \
+  EXPORT casadi_int CAT(CAT(CAT(adj, K), CAT(_, NAME)), _n_out)(void) { return NIN; }     \
+  EXPORT const casadi_int* CAT(CAT(CAT(adj, K), CAT(_, NAME)), _sparsity_in)(casadi_int i) { \
+    static casadi_int sp[NOUT][3];                                                          \
+    if (i < NIN) return sp_in(i);                                                           \
+    if (i < NIN + NOUT) return sp_out_empty(i - NIN);                                       \
+    const casadi_int* s = sp_out(i - NIN - NOUT);                                           \
+    casadi_int* t = sp[i - NIN - NOUT];                                                     \
+    t[0] = s[0]; t[1] = s[1] * K; t[2] = 1;                                                 \
+    return t;                                                                               \
+  }                                                                                         \
+  EXPORT const casadi_int* CAT(CAT(CAT(adj, K), CAT(_, NAME)), _sparsity_out)(casadi_int i) { \
+    static casadi_int sp[NIN][3];                                                           \
+    const casadi_int* s = sp_in(i);                                                         \
+    sp[i][0] = s[0]; sp[i][1] = s[1] * K; sp[i][2] = 1;                                     \
+    return sp[i];                                                                           \
+  }
+ADJK(2)
+ADJK(4)
+ADJK(8)
