@@ -823,7 +823,7 @@ static void block_adj(const double** arg, double** res) {
    tb = 0 per pair and one with sb = 0, tb = 1 per diagonal pair of the latent GP give every
    direction's shares as sb_k O1 + tb_a O2 (combine_base). So K directions cost about one
    direction's sweeps. Each direction then runs block_adj itself with the pairs' work taken
-   from those bases (BASE_MODE), so its mean/C part and sums are adj1_'s code; its numbers
+   from those bases (base_mode 2), so its mean/C part and sums are adj1_'s code; its numbers
    are adj1_'s to round-off. Otherwise adjK_ is K calls of adj1_'s code. */
 typedef struct {  /* a pair's shares for one unit seed (pair_t's fields that lean sets) */
   double lka[N_], lkb[N_], za[N_ * D_], zb[N_ * D_], bsum[D_], Tb[D_ * D_], ldGb;
