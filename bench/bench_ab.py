@@ -8,9 +8,9 @@ Each TREE is a checkout of this repository (for the code before a change: ``git 
 transitions of ``system``; then every round measures, in a fresh process per tree and thread
 count with that tree first on PYTHONPATH and AEPILCO_THREADS set, J + gradient of the
 system's objective (its horizon and RBF centres) at the start policy, best of ``repeat``, and
-the exp floor (numpy's exp on one thread over the E(E+1)/2 n^2 H exponentials). The trees
-take turns within each round, so a slow spell of the machine hits them alike. Prints the best
-of all rounds and each tree's speed-up over the first tree.
+the exp floor (numpy's exp on one thread over the E(E+1)/2 n^2 H exponentials), the two
+timed in turn. The trees take turns within each round, so a slow spell of the machine hits
+them alike. Prints the best of all rounds and each tree's speed-up over the first tree.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def measure_here(system: str, path: Path, repeat: int) -> dict:
     from aepilco_sym.gp import GaussianProcess
     from aepilco_sym.problems import get_problem
 
-    from timing import best_time  # bench/, the script's directory
+    from timing import best_times  # bench/, the script's directory
 
     threadpool_limits(1)
     d = np.load(path)
@@ -61,8 +61,9 @@ def measure_here(system: str, path: Path, repeat: int) -> dict:
 
     buf = np.random.default_rng(1).standard_normal(gp.E * (gp.E + 1) // 2 * gp.N ** 2)
     out = np.empty_like(buf)
-    return {"JG_s": best_time(lambda: obj.value_and_grad(theta), repeat),
-            "floor_s": obj.H * best_time(lambda: np.exp(buf, out=out), 5), "H": obj.H}
+    t = best_times({"JG": lambda: obj.value_and_grad(theta),
+                    "floor": lambda: np.exp(buf, out=out)}, repeat)  # in turn: one spell
+    return {"JG_s": t["JG"], "floor_s": obj.H * t["floor"], "H": obj.H}
 
 
 def measure(tree: Path, system: str, path: Path, threads: int, repeat: int) -> dict:
