@@ -241,6 +241,29 @@ def test_the_reverse_in_k_directions_is_k_single_ones(latent, lean):
             assert np.linalg.norm(many["T"][d]) > 0 or d == 0
 
 
+@pytest.mark.parametrize("latent", [True, False])
+def test_the_reverse_in_8_directions_does_not_depend_on_threads(latent):
+    """adj8_'s lean path (the bases' sweeps, then each direction's pairs from them) gives the
+    same doubles on 1, 2 and 3 threads."""
+    N, D, E = 21, 3, 3
+    vals, rng = _problem(8, N, D, E)
+    f = gp_block_compiled(N, D, E, latent)
+    args = _block_args(rng, vals, f, latent)
+    seeds = [[rng.standard_normal(f.size_out(i)) for i in range(f.n_out())] for _ in range(8)]
+    skip = ("X", "beta", "hyp", "iK")
+    results = []
+    try:
+        for n in (1, 2, 3):
+            set_block_threads(n)
+            results.append(_adj(f, args, seeds, skip, 8))
+    finally:
+        set_block_threads(None)
+    assert np.any(results[0]["T"])
+    for r in results[1:]:
+        for name, a in r.items():
+            assert np.array_equal(a, results[0][name]), name
+
+
 def test_a_constraint_jacobian_takes_the_8_direction_reverse():
     """The chance constraints' Jacobian (one reverse direction per row, with more policy
     parameters than rows) reaches the latent GP's block as batches of 8 directions (adj8_),
