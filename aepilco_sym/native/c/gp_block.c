@@ -865,17 +865,17 @@ static void combine_base(int k, double s1, double s2, int have2, double* Tb, dou
   ldGb[k] = s1 * b1->ldGb + s2 * b2->ldGb;
 }
 
-static const casadi_int NNZ_OUT[4] = {E_, D_ * E_, P_, E_};
-static const casadi_int NNZ_IN[9] = {N_ * D_, D_, N_ * E_, (D_ + 2) * E_, D_ * D_ * E_, E_,
-                                     D_ * D_ * P_, P_, N_ * N_ * E_};
+/* entries of a dense sparsity {rows, cols, 1} (every input and output is dense) */
+static casadi_int dense_nnz(const casadi_int* sp) { return sp[0] * sp[1]; }
 
 /* direction d's pointers: the inputs, the seeds from ``seed`` (K side by side; NULL stays
    NULL) and the adjoints into ``res`` (the same) */
 static void direction(const double** arg, double** res, int d, const double** seed,
                       const double** a1, double** r1) {
   memcpy(a1, arg, sizeof(double*) * (NIN + NOUT));
-  for (int i = 0; i < NOUT; ++i) a1[NIN + NOUT + i] = seed[i] ? seed[i] + d * NNZ_OUT[i] : 0;
-  for (int i = 0; i < NIN; ++i) r1[i] = res[i] ? res[i] + d * NNZ_IN[i] : 0;
+  for (int i = 0; i < NOUT; ++i)
+    a1[NIN + NOUT + i] = seed[i] ? seed[i] + d * dense_nnz(sp_out(i)) : 0;
+  for (int i = 0; i < NIN; ++i) r1[i] = res[i] ? res[i] + d * dense_nnz(sp_in(i)) : 0;
 }
 
 static void block_adjK(const double** arg, double** res, int K) {
