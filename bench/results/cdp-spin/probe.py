@@ -1,13 +1,14 @@
 """Does forbidding the spin move the cart double pendulum's search off its plateau?
 
-    python bench/results/cdp-spin/probe.py RUN TRIAL LO HI STARTS [RISK] [RHO]
+    python bench/results/cdp-spin/probe.py RUN TRIAL LO HI STARTS
 
 The plateau policies of the committed cart double pendulum runs turn the first link by 7-9
 rad, more than a full turn; the solved ones by about pi (a swing to upright). This replays
 trial TRIAL of the committed run RUN (same data, GP and start policy; runs.replay) with a
-chance constraint th1 in [LO, HI] added (the penalty search, per-step risk RISK, weight RHO;
-defaults 0.05 and 100), and prints what the search reaches: J + rho P, the plain J (the
-run's objective) and the predicted margin at its policy. Then the recorded policy and the
+chance constraint th1 in [LO, HI] declared on the system (a run without constraints of its
+own takes the system's: the penalty search, with the run's per-step risk and weight), and
+prints what the search reaches: J + rho P, the plain J (the run's objective) and the
+predicted margin at its policy. Then the recorded policy and the
 constrained search's run on the true plant from the same STARTS start states, scored with
 the shipped cost and success rule, with the number of rollouts whose th1 leaves [LO, HI].
 """
@@ -16,11 +17,10 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
-from aepilco_sym.learning.optimizer import optimize_policy
-from aepilco_sym.objective.numeric import make_objective
 from aepilco_sym.policy.make import make_policy
 from aepilco_sym.runs.evaluate import evaluate_policy
 from aepilco_sym.runs.folder import read_run
@@ -30,20 +30,15 @@ from aepilco_sym.runs.replay import replay_trial
 def main() -> None:
     run, trial = sys.argv[1], int(sys.argv[2])
     lo, hi, starts = float(sys.argv[3]), float(sys.argv[4]), int(sys.argv[5])
-    risk = float(sys.argv[6]) if len(sys.argv) > 6 else 0.05
-    rho = float(sys.argv[7]) if len(sys.argv) > 7 else 100.0
     saved = read_run(run)
     cfg = saved.config
+    problem = saved.load_problem()
     rp = replay_trial(run, trial)
     rec, base = rp.record, rp.objective
-    problem = saved.load_problem()
-    obj = make_objective(problem, None, None, gp=base.gp, alpha=rec.alpha, seed=cfg.seed,
-                         backend=cfg.backend, policy=base.policy,
-                         constraints=[("th1", lo, hi)], risk=risk, penalty=rho,
-                         noisy_input=cfg.noisy_input)
+    con = replay_trial(run, trial, problem=replace(problem, constraints=(("th1", lo, hi),)))
+    obj, risk, rho = con.objective, cfg.risk, cfg.penalty_weight
     t = time.process_time()
-    res = optimize_policy(obj, rp.start, method=cfg.optimizer,
-                          max_iter=cfg.search_budget(trial), stall=cfg.stall())
+    res = con.search()
     margin = float(np.min(obj.constraint_values(res.theta)["margin"]))
     print(f"trial {trial}: recorded J {rec.J0:.4f} -> {rec.J:.4f}; with th1 in [{lo}, {hi}] "
           f"(risk {risk}, rho {rho}): J + rho P {res.J0:.4f} -> {res.J:.4f}, plain J at its "
